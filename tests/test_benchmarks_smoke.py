@@ -1,0 +1,95 @@
+"""The benchmark scripts run in --quick mode and write well-formed JSON (no timing checks:
+timings belong in docs/performance.md, not in assertions)."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parent.parent
+BENCHMARKS = REPO / "benchmarks"
+
+
+def script_environment() -> dict:
+    """pypardiso searches sys.prefix recursively for libmkl_rt each time it builds a
+    solver (about a second here, and the scripts build dozens); handing it the library
+    found once keeps the smoke runs short. Timings are not checked, so nothing is lost."""
+    env = dict(os.environ)
+    try:
+        import pypardiso
+
+        env.setdefault("PYPARDISO_MKL_RT", pypardiso.ps.libmkl._name)
+    except Exception:  # no pypardiso, or no MKL: the scripts fall back to SuperLU
+        pass
+    return env
+
+
+def run_script(name: str, out: Path, *extra: str) -> dict:
+    proc = subprocess.run([sys.executable, str(BENCHMARKS / name), "--quick", "--out", str(out),
+                           *extra], capture_output=True, text=True, cwd=REPO, timeout=600,
+                          env=script_environment())
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert proc.stdout.strip(), "the benchmark printed nothing"
+    return json.loads(out.read_text())  # strict enough: allow_nan=False on writing
+
+
+def test_bench_engine_quick(tmp_path):
+    report = run_script("bench_engine.py", tmp_path / "engine.json", "--no-baseline")
+    assert {"machine", "command", "grids", "compile", "solvers"} <= report.keys()
+    assert report["machine"]["nproc"] >= 1
+    assert "cached" in report["compile"]
+    grid = report["grids"]["50"]
+    assert {"operations", "relaxation", "resolve", "unknowns"} <= grid.keys()
+    assert "baseline" not in grid
+    for state in ("seed", "converged"):
+        ops = grid["operations"][state]
+        for key in ("gradient", "hessian_assembly"):
+            assert {"best", "median", "repeats"} <= ops[key].keys()
+        for method in report["solvers"]:
+            entry = ops["solvers"][method]
+            for key in ("factorization", "sparse_solve", "woodbury_solve", "newton_iteration"):
+                assert entry[key]["best"] > 0.0
+            assert entry["assembly_over_newton"] > 0.0
+            assert entry["gradients_per_newton_iteration"] >= 1
+            assert set(entry["breakdown"]) == {"hessian_assembly", "factorization",
+                                               "woodbury_solve", "gradients", "other"}
+    for method in report["solvers"]:
+        relaxation = grid["relaxation"][method]
+        assert relaxation["converged"]
+        assert relaxation["newton_steps"] > 0
+        for direction in ("beta_up", "beta_down"):
+            resolve = grid["resolve"][method][direction]
+            for variant in ("scene_settings", "dt_initial_from_previous"):
+                assert {"seconds", "newton_steps", "converged", "bending_change",
+                        "field_change"} <= resolve[variant].keys()
+
+
+def test_bench_linear_quick(tmp_path):
+    report = run_script("bench_linear.py", tmp_path / "linear.json")
+    assert {"machine", "command", "grids", "solvers"} <= report.keys()
+    grid = report["grids"]["50"]
+    assert set(grid) == {"seed", "converged"}
+    for data in grid.values():
+        assert data["reference"] in data["solvers"]
+        for method in ("superlu", "splu_default") + (("pardiso",) if "pardiso" in report["solvers"] else ()):
+            entry = data["solvers"][method]
+            assert {"factorization", "sparse_solve", "woodbury_solve", "full_residual",
+                    "full_difference"} <= entry.keys()
+        # cg may legitimately fail on an indefinite matrix; then it says why
+        assert "factorization" in data["solvers"]["cg"] or "error" in data["solvers"]["cg"]
+
+
+def test_baseline_script_stops_at_its_cap(tmp_path):
+    out = tmp_path / "baseline.json"
+    proc = subprocess.run([sys.executable, str(BENCHMARKS / "baseline.py"), "--grid", "50",
+                           "--max-seconds", "2", "--no-compare", "--out", str(out)],
+                          capture_output=True, text=True, cwd=REPO, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    report = json.loads(out.read_text())
+    baseline = report["baseline"]
+    assert baseline["reason"] in ("converged", "max_seconds")
+    assert baseline["newton_steps"] > 0
+    assert {"gradient_norm", "bending", "tolerance", "progress"} <= baseline.keys()
