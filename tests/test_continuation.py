@@ -176,3 +176,21 @@ def test_a_killed_subprocess_resumes_to_the_same_branch(tiny_run, tmp_path):
     resumed = subprocess.run(cmd + ["--resume"], capture_output=True, text=True)
     assert resumed.returncode == 0, resumed.stderr
     _compare(path, target)
+
+
+def test_sharp_limit_is_recorded_per_point_only_when_asked(tiny_run, tmp_path):
+    """continuation.sharp_limit puts a finite eps -> 0 estimate of e on every point (its
+    accuracy is tested on the sphere in test_trade.py); without the option the column stays
+    nan: nothing is computed that was not asked for."""
+    # an oblate vesicle well away from the disc -> torus jump, which a wider eps would cross
+    scene = tiny_scene(model__beta=5.4, continuation__legs=[{"to": 5.5}],
+                       continuation__sharp_limit=True)
+    path = tmp_path / "sharp.h5"
+    run_new(scene, path)
+    pts = read_branch(path).points
+    assert len(pts) >= 2
+    assert np.all(np.isfinite(pts["sharp_reduced_energy"]))
+    # the estimate is a correction of the phase-field e, not a different shape's energy
+    assert np.all(np.abs(pts["sharp_reduced_energy"] / pts["reduced_energy"] - 1.0) < 0.25)
+    plain = read_branch(tiny_run[0]).points
+    assert np.all(np.isnan(plain["sharp_reduced_energy"]))

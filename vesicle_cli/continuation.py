@@ -37,6 +37,7 @@ from .grid import unfold
 from .scene import grid_for, problem_for, seed_centre
 from .seeds import build_seed
 from .solver import SolveResult, relax
+from .sharp import sharp_limit
 from .stability import Stability, analyse
 
 log = logging.getLogger(__name__)
@@ -168,6 +169,10 @@ class Continuation:
             point.tangent = None if tangent is None else self.box.embed(self.frame, tangent, 0.0)
         if self.settings.perturbation_check and want_stability:
             point.perturbation_stable = self._perturbation_check(problem, point)
+        if self.settings.sharp_limit:
+            # Three extra solves per point, on their own grids: only when asked for.
+            point.sharp_reduced_energy = sharp_limit(self.scene, problem, u_box,
+                                                     result.area_multiplier)
         point.seconds = seconds
         return point
 
