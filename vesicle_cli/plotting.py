@@ -326,6 +326,15 @@ def _outputs(stem: Path) -> list[Path]:
     return [stem.parent / (stem.name + ".png"), stem.parent / (stem.name + ".pdf")]
 
 
+
+def _keep_inside(ax, label, direction: int) -> None:
+    """Put a jump label on the other side of its point if it would leave the axes there."""
+    renderer = ax.figure.canvas.get_renderer()
+    box, frame = label.get_window_extent(renderer), ax.get_window_extent(renderer)
+    if (direction > 0 and box.x1 > frame.x1) or (direction < 0 and box.x0 < frame.x0):
+        label.set_ha("right" if direction > 0 else "left")
+        label.set_position((-4 * direction, 0))
+
 def _save(fig, stem: Path) -> list[Path]:
     """Write STEM.png and STEM.pdf with the layout of the last draw.
 
@@ -470,11 +479,13 @@ def _draw_view(ax, view: BranchView, energy: str, colour, marker: str = "o",
         if label_jumps:
             # Beyond the old branch's end, at its level, nothing else of this file is drawn.
             direction = int(rec["direction"]) or 1
-            ax.annotate(f"β = {b0:.4f}\n{rec['shape_from']} → {rec['shape_to']}",
-                        xy=(b0, v0), xytext=(4 * direction, 0), textcoords="offset points",
-                        ha="left" if direction > 0 else "right", va="center", fontsize=6,
-                        color=colour, zorder=6,
-                        bbox=dict(boxstyle="round,pad=0.15", fc="white", ec="none", alpha=0.7))
+            label = ax.annotate(
+                f"β = {b0:.4f}\n{rec['shape_from']} → {rec['shape_to']}",
+                xy=(b0, v0), xytext=(4 * direction, 0), textcoords="offset points",
+                ha="left" if direction > 0 else "right", va="center", fontsize=6,
+                color=colour, zorder=6, clip_on=True,  # never over the axis labels
+                bbox=dict(boxstyle="round,pad=0.15", fc="white", ec="none", alpha=0.7))
+            _keep_inside(ax, label, direction)
     labelled = set()
     for rec in view.transitions:
         b1, v1 = beta[rec["row_after"]], value[rec["row_after"]]
