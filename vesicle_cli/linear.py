@@ -146,6 +146,11 @@ class PardisoContext:
                 self.solver.set_phase(11)
                 self.solver._call_pardiso(upper, dummy)
                 self.analysed = True
+                # MKL wrote its defaults on that first call (pypardiso passes iparm(1) = 0),
+                # among them two refinement steps on every solve. With iparm(8) = 0 it
+                # refines only when pivots were perturbed: the same residuals on our
+                # matrices for half the solve time (benchmarks/bench_linear.py).
+                self.solver.iparm[7] = 0
             self.solver.set_phase(22)
             self.solver._call_pardiso(upper, dummy)
         except Exception as exc:  # PyPardisoError
