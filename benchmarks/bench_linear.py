@@ -40,9 +40,10 @@ from vesicle_cli.solver import _Evaluator, _initial_area_multiplier, relax  # no
 
 METHODS = ("superlu", "pardiso", "cg", "splu_default")
 # What-if variants, to size two costs seen in profiles of the library's backends: the
-# inertia that _SuperLU reads off a copy of U, and PARDISO's iterative refinement
-# (pypardiso sets iparm(8) = 2: every solve is three triangular solves and two products).
-VARIANTS = ("superlu_no_inertia", "pardiso_no_refinement")
+# inertia that _SuperLU reads off a copy of U, and PARDISO's iterative refinement on every
+# solve (MKL's default as pypardiso leaves it, iparm(8) = 2; the library now sets 0, which
+# refines only after perturbed pivots).
+VARIANTS = ("superlu_no_inertia", "pardiso_always_refine")
 
 
 class _DefaultSplu:
@@ -75,15 +76,14 @@ def factorizer_for(method: str):
         return _DefaultSplu
     if method == "superlu_no_inertia":
         return _BareSuperLU
-    if method == "pardiso_no_refinement":
-        return _PardisoNoRefinement()
+    if method == "pardiso_always_refine":
+        return _PardisoAlwaysRefine()
     return Factorizer(method)
 
 
-class _PardisoNoRefinement:
-    """The library's PARDISO backend with iterative refinement off. pypardiso passes
-    iparm(1) = 0, so on the first call MKL writes its defaults (iparm(8) = 2 among them)
-    and sets iparm(1) = 1; from then on it reads iparm, and iparm(8) can be overridden."""
+class _PardisoAlwaysRefine:
+    """The library's PARDISO backend with two refinement steps on every solve, as before
+    the library set iparm(8) = 0 (after the first call MKL reads iparm, so it can be set)."""
 
     def __init__(self):
         self._inner = Factorizer("pardiso")
@@ -91,7 +91,7 @@ class _PardisoNoRefinement:
 
     def __call__(self, matrix):
         factor = self._inner(matrix)
-        self._pardiso.solver.iparm[7] = 0
+        self._pardiso.solver.iparm[7] = 2
         return factor
 
 
