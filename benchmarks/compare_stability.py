@@ -45,7 +45,7 @@ COMMON = ["continuation.stability=points", "continuation.eigenvalues=3",
 QUICK = ["grid.m=50", "grid.n=50", "model.eps=0.06"]
 
 
-def timed(scene, path, **changes) -> float:
+def timed(scene, path) -> float:
     t0 = time.perf_counter()
     run_new(scene, path)
     return time.perf_counter() - t0

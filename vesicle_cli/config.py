@@ -246,16 +246,21 @@ def apply_overrides(data: dict, overrides: list[str] | tuple[str, ...]) -> dict:
         parts = key.strip().split(".")
         if not all(parts):
             raise ConfigError(f"--set {item!r}: empty key")
-        node = data
-        for i, part in enumerate(parts[:-1]):
-            child = node.get(part)
-            if child is None:
-                child = node[part] = {}
-            if not isinstance(child, dict):
-                raise ConfigError(f"--set {key}: {'.'.join(parts[:i + 1])} is not a section")
-            node = child
-        node[parts[-1]] = parse_value(text)
+        set_dotted(data, parts, parse_value(text), f"--set {key}")
     return data
+
+
+def set_dotted(data: dict, parts: list[str], value, where: str) -> None:
+    """data[parts[0]][parts[1]]... = value, creating sections; ``where`` prefixes errors."""
+    node = data
+    for i, part in enumerate(parts[:-1]):
+        child = node.get(part)
+        if child is None:
+            child = node[part] = {}
+        if not isinstance(child, dict):
+            raise ConfigError(f"{where}: {'.'.join(parts[:i + 1])} is not a section")
+        node = child
+    node[parts[-1]] = value
 
 
 def read_yaml(path: str | Path) -> dict:

@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .config import Scene, apply_overrides, read_yaml, scene_from_json
+from .config import Scene, apply_overrides, read_yaml, scene_from_json, set_dotted
 from .errors import ConfigError, StorageError, VesicleError
 from .settings import load_into, setting
 
@@ -144,16 +144,7 @@ class Plan:
 
 
 def _set_dotted(data: dict, key: str, value, where: str) -> None:
-    parts = key.split(".")
-    node = data
-    for i, part in enumerate(parts[:-1]):
-        child = node.get(part)
-        if child is None:
-            child = node[part] = {}
-        if not isinstance(child, dict):
-            raise ConfigError(f"{where}: {'.'.join(parts[:i + 1])} is not a section")
-        node = child
-    node[parts[-1]] = json.loads(json.dumps(value))
+    set_dotted(data, key.split("."), json.loads(json.dumps(value)), where)
 
 
 def _label(value) -> str:
