@@ -147,7 +147,9 @@ def _loaders():
 @pytest.mark.parametrize("extra, method, constraints", [
     ([], "natural", "penalty"),  # no key: version 1, every scene written before arclength
     (["version=2"], "arclength", "exact"),
-    (["version=2", "continuation.method=natural"], "natural", "penalty"),
+    (["version=2", "continuation.method=natural"], "natural", "exact"),
+    (["version=2", "continuation.method=natural", "model.constraints=penalty"], "natural",
+     "penalty"),
     (["version=1", "continuation.method=arclength", "model.constraints=exact"],
      "arclength", "exact"),
 ])

@@ -317,15 +317,27 @@ def predict(point: BranchPoint, s: float, order: int = 1) -> tuple[np.ndarray, n
 
 
 def step(point: BranchPoint, s: float, norm: ArclengthNorm,
-         options: ArclengthOptions = ArclengthOptions()) -> tuple[BranchPoint | None, StepSignals]:
-    """One pseudo-arclength step of length ``s`` (negative: backwards) from ``point``.
+         options: ArclengthOptions = ArclengthOptions(),
+         method=None) -> tuple[BranchPoint | None, StepSignals]:
+    """One step of length ``s`` (negative: backwards) from ``point``: pseudo-arclength, or
+    the ``method`` given (``methods.Natural``: its predictor and corrector row).
 
     Returns (new point or None, signals). The corrector fails fast: when an iteration
     fails the monotonicity test even damped (``damping_steps``), or after
     ``max_iterations``.
     """
     start_time = time.perf_counter()
-    system, state, lin, reason, merits, thetas, predicted = _correct(point, s, norm, options)
+    if method is None:
+        predicted, row = predict(point, s, options.predictor_order), norm.row(point.tangent)
+    else:
+        predicted, row = method.predict(point, s, options.predictor_order), \
+            method.row(point, norm)
+    if predicted is None:  # the method has no step there (natural at a fold)
+        return None, StepSignals(s, False, "no predictor (the branch turns within the step)",
+                                 0, math.nan, (), math.nan, math.nan, False,
+                                 time.perf_counter() - start_time)
+    system, state, lin, reason, merits, thetas, predicted = _correct(point, predicted, row,
+                                                                     norm, options)
     contraction = thetas[0] if thetas else math.nan
     t = None
     if reason == "converged":
@@ -348,12 +360,12 @@ def step(point: BranchPoint, s: float, norm: ArclengthNorm,
     return BranchPoint(system, state, t, lin.morse_index, signals, curvature), signals
 
 
-def _correct(point: BranchPoint, s: float, norm: ArclengthNorm, options: ArclengthOptions):
-    """Newton on (F = 0, arclength) from the predictor: one factorisation per iteration,
-    damped by the restricted monotonicity test, each followed by chord steps."""
-    u, lam, p = predict(point, s, options.predictor_order)
+def _correct(point: BranchPoint, predicted, row, norm: ArclengthNorm,
+             options: ArclengthOptions):
+    """Newton on (F = 0, <row, x - predicted> = 0) from the predictor: one factorisation per
+    iteration, damped by the restricted monotonicity test, each followed by chord steps."""
+    u, lam, p = predicted
     predicted = (u.copy(), lam.copy(), p)
-    row = norm.row(point.tangent)
     family = point.system
 
     def correction(lin, f, system, state) -> Direction:

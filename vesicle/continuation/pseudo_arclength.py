@@ -29,13 +29,18 @@ import json
 import logging
 import math
 import time
-from dataclasses import dataclass, field
 
 import numpy as np
 
 from vesicle.analysis.verdict_3d import PointVerdicts
 from vesicle.continuation import algebra as al
-from vesicle.continuation.special_points import Located, SpecialPoints
+from vesicle.continuation.methods import method_for
+from vesicle.continuation.path_state import (
+    PathState,
+    direction_of,
+    tangent_row,
+)
+from vesicle.continuation.special_points import Located, SpecialPoints, Unlocated
 from vesicle.continuation.start import grid_for, problem_for, seed_centre
 from vesicle.errors import SolverError
 from vesicle.io.branch import Stop, StopReason
@@ -48,38 +53,6 @@ from vesicle.shapes.seeds import build_seed
 
 log = logging.getLogger(__name__)
 
-PATH_KINDS = ("start", "step", "end")
-"""Kinds of the points on a path; special (LP, BP) and landing points lie between them."""
-
-
-@dataclass
-class PathState:
-    """Where the driver is, stored (JSON) with every path point and checkpoint event."""
-
-    leg: int = 0
-    phase: str = "main"        # main: the leg's own branch; landing: a jump's landing branch
-    s: float | None = None     # the next arclength step (None: the leg's first)
-    branch: int = 0            # branch number of the path followed
-    branches: int = 0          # branch numbers given so far
-    labels: int = 0            # labels given so far
-    queue: list = field(default_factory=list)  # landing rows still to follow in this leg
-    physical: int = -1         # row where the vesicle is: the last landing branch's end
-    origin: int = -1           # first row of this path (a closed branch returns to it)
-    arclength: float = 0.0     # along this path
-    main_end: int = -1         # where the leg's main path ended
-    main_stop: str = ""        # and why
-    pending: list | None = None  # [row, step]: the Morse index changed between that row
-    # and the next; a branch point is located once the step after confirms the change
-    z_centre: float | None = None
-
-    def to_json(self) -> str:
-        return json.dumps(dataclasses.asdict(self), sort_keys=True)
-
-    @classmethod
-    def from_json(cls, text: str) -> PathState:
-        data = json.loads(text) if text else {}
-        names = {f.name for f in dataclasses.fields(cls)}
-        return cls(**{k: v for k, v in data.items() if k in names})
 
 
 class ArclengthDriver(SpecialPoints):
@@ -92,6 +65,7 @@ class ArclengthDriver(SpecialPoints):
         self.summary = summary
         self.grid = grid_for(scene)
         self.options = self.cs.arclength
+        self.method = method_for(scene)  # how a step predicts and corrects (methods.py)
         self.kkt = KKTOptions(tolerance=scene.solver.tolerance,
                               linear_solver=_linear(scene.solver.linear_solver))
         self.workspace = Workspace(self.kkt.linear_solver)
@@ -210,7 +184,7 @@ class ArclengthDriver(SpecialPoints):
             return al.BranchPoint(system, result.state, tangent, morse), result.iterations
         stored = origin.branch.tangent(origin.row)
         if stored is not None and np.all(np.isfinite(stored[: self.grid.size])):
-            tangent = _direction_of(stored, system)
+            tangent = direction_of(stored, system)
             point = al.BranchPoint(system, result.state, tangent, result.morse_index)
         else:
             point = al.start(system, result.state.u, result.state.lam, self.norm, direction)
@@ -264,7 +238,7 @@ class ArclengthDriver(SpecialPoints):
                 here = dataclasses.replace(here, point=_oriented(here.point, direction))
         self.origin_u = self._phi(self.state.origin)
         self._specials, self._revisited = [], None  # located on this path: (p, u)
-        s = self.state.s or self.cs.arclength_step
+        s = self.state.s or self._first_step()
         if resumed == "step":  # what followed the step may not have been done before the kill
             done = self._after_step(self._located(int(here.record["prev"])), here, direction,
                                     target, resumed=True)
@@ -278,9 +252,8 @@ class ArclengthDriver(SpecialPoints):
                 return budget, self._label(here, "EP")
             new, signals, s_next = self._step(here.point, s)
             if new is None:
-                if s_next < self.cs.arclength_step_min:
-                    return Stop(StopReason.STEP_MIN, f"no convergence near {self.cs.parameter} "
-                                f"= {here.point.p:.6g}"), self._label(here, "MX")
+                if s_next < self.method.smallest:
+                    return self._cannot_step(here, direction, main), self._label(here, "MX")
                 s = s_next
                 continue
             special = self._special(here, new, signals) if self.cs.special_points else None
@@ -288,8 +261,8 @@ class ArclengthDriver(SpecialPoints):
                 return Stop(StopReason.RETURNED, self._revisited), self._label(here, "EP")
             if special == "fold" and not main:  # a landing branch ends at its fold
                 return Stop(StopReason.REACHED, "the branch folds"), self._label(here, "EP")
-            self.state.arclength += s
-            self.state.s = min(s_next, self._s_max(new))
+            self.state.arclength += self.method.length(here.point, s)
+            self.state.s = min(s_next, self.method.largest_step(new))
             before = here
             here = self._record(new, "step", signals.seconds, signals.iterations, prev=here)
             s = self.state.s
@@ -340,7 +313,7 @@ class ArclengthDriver(SpecialPoints):
 
     def _returned(self, here: Located) -> bool:
         """Back within half a step of the path's first point, after going some way."""
-        s = self.state.s or self.cs.arclength_step
+        s = self.method.length(here.point, self.state.s or self._first_step())
         if self.origin_u is None or self.state.arclength < 4.0 * s:
             return False
         gap = here.point.u.ravel() - self.origin_u.ravel()
@@ -349,15 +322,36 @@ class ArclengthDriver(SpecialPoints):
                              + self.norm.parameter * p_gap * p_gap)
         return distance < 0.5 * s
 
-    def _s_max(self, point: al.BranchPoint) -> float:
-        """The largest next step: arclength_step_max, and step_max in the parameter."""
-        t_p = abs(point.tangent.p)
-        return min(self.cs.arclength_step_max, self.cs.step_max / t_p if t_p > 0 else math.inf)
+    def _first_step(self) -> float:
+        """A path's first step: the leg's own (natural) or the method's first."""
+        leg = self.cs.legs[self.state.leg] if self.state.leg < len(self.cs.legs) else None
+        if self.method.name == "natural" and leg is not None and leg.step is not None:
+            return leg.step
+        return self.method.first
+
+    def _cannot_step(self, here: Located, direction: int, main: bool) -> Stop:
+        """Why a path ends where its step fell below the smallest. Natural continuation
+        cannot pass a fold: a stable main path that ends so, heading the leg's way, is
+        where a vesicle jumps (``_jump`` from the last point, as from an unlocated loss
+        of stability; from the point before, when the last step raised the Morse index)."""
+        at = f"{self.cs.parameter} = {here.point.p:.6g}"
+        if self.method.passes_folds:
+            return Stop(StopReason.STEP_MIN, f"no convergence near {at}")
+        stable = here
+        if here.point.morse_index != 0 and self.state.pending is not None:
+            # the index grew on the last step (a branch point, not yet confirmed, and the
+            # step after it never came): the vesicle leaves from the point before it
+            stable, self.state.pending = self._located(int(self.state.pending[0])), None
+        heading = stable.point.tangent.p * direction > 0
+        if main and stable.point.morse_index == 0 and heading and self.cs.follow_jumps:
+            self._jump(stable, Unlocated(stable.point.p, stable.point, kind="fold"), direction)
+        return Stop(StopReason.STEP_MIN, f"natural continuation cannot go on past {at} (a fold "
+                    "or a turn of the branch)")
 
     def _step(self, point: al.BranchPoint, s: float):
         """One corrected step (s > 0 along the tangent); a point that converged but is
         implausible (diagnostics.implausible) counts as a failed step."""
-        new, signals = al.step(point, s, self.norm, self.options)
+        new, signals = al.step(point, s, self.norm, self.options, self.method)
         s_next = abs(al.suggest_step(signals, self.options))
         if new is not None:
             self._diagnosed = (new, self._diagnose(new))
@@ -425,7 +419,7 @@ class ArclengthDriver(SpecialPoints):
             prev=-1 if prev is None else prev.row, state=self.state.to_json(),
             shape_distance=math.nan, **fields_3d)
         entry.index = self.store.append_point(record, point.u.reshape(self.grid.shape), None,
-                                              _tangent_row(point))
+                                              tangent_row(point))
         self.summary.points += 1
         if self.callback is not None:
             self.callback(entry, record)
@@ -476,7 +470,7 @@ class ArclengthDriver(SpecialPoints):
         system = self.system(self.problem(float(record["parameter"])))
         lam = np.array([record[f"lambda_{name}"] for name in system.names], dtype=float)
         state = system.evaluate(branch.phi(row).ravel(), lam)
-        t = _direction_of(branch.tangent(row), system)
+        t = direction_of(branch.tangent(row), system)
         morse = int(record["morse_index"])
         point = al.BranchPoint(system, state, t, None if morse < 0 else morse)
         shape = ShapeClass(str(record["shape"]), int(record["components"]),
@@ -509,24 +503,6 @@ class ArclengthDriver(SpecialPoints):
         return here
 
 
-def restart_point(branch) -> dict | None:
-    """Where an arclength run resumes: the latest state stored, with a path point's
-    (start, step, end) or with a checkpoint event; the points after it are recomputed.
-    Returns {"keep", "row", "state", "finished"} or None for a file without points."""
-    kinds = list(branch.points["kind"])
-    latest = None
-    for row, kind in enumerate(kinds):
-        if kind in PATH_KINDS:
-            latest = (row + 1, row, branch.points["state"][row])
-    if latest is None:
-        return None
-    for point, state in zip(branch.events["point"], branch.events["state"], strict=True):
-        if state and int(point) >= latest[1] and int(point) < latest[0]:
-            latest = (latest[0], int(point), state)
-    finished = "finished" in list(branch.events["kind"])
-    return {"keep": latest[0], "row": latest[1], "state": latest[2], "finished": finished}
-
-
 def _oriented(point: al.BranchPoint, direction: int) -> al.BranchPoint:
     """The point with its tangent turned so that the parameter moves ``direction``."""
     if point.tangent.p * direction >= 0:
@@ -556,25 +532,6 @@ def _linear(method: str) -> str:
     return method
 
 
-MULTIPLIER_SLOTS = {"volume": 0, "area": 1, "centre": 2}
-"""Where each constraint's multiplier sits in a stored tangent (NaN where a system has none:
-a free area, no centre constraint)."""
-
-
-def _tangent_row(point: al.BranchPoint) -> np.ndarray:
-    """The tangent as stored: u part, three multiplier slots (NaN unused), the parameter."""
-    t = point.tangent
-    lam = np.full(3, np.nan)
-    lam[[MULTIPLIER_SLOTS[name] for name in point.system.names]] = t.lam
-    return np.concatenate([t.u.ravel(), lam, [t.p]])
-
-
-def _direction_of(row: np.ndarray, system) -> al.Direction:
-    """A stored tangent as a direction of ``system`` (its multipliers by name)."""
-    slots = [system.size + MULTIPLIER_SLOTS[name] for name in system.names]
-    return al.Direction(np.array(row[: system.size]), np.array(row[slots]), float(row[-1]))
-
-
 def _area_multiplier(point: al.BranchPoint) -> float:
     """lam_S where the area is held; 0 where it is free: the Lagrangian has no area term,
     as the penalty's 2 M2 (S - beta) is 0 at M2 = 0 (what the natural driver records)."""
@@ -583,12 +540,3 @@ def _area_multiplier(point: al.BranchPoint) -> float:
 
 def _plain(value):
     return value.item() if hasattr(value, "item") else value
-
-
-TANGENT_SLOTS = 4
-"""Per stored tangent, after the u part: three multiplier slots and the parameter."""
-
-
-def tangent_size(grid) -> int:
-    """The length of a stored tangent on ``grid``."""
-    return grid.size + TANGENT_SLOTS

@@ -98,10 +98,10 @@ def run_new(scene: Scene, path, callback=None, stop_check=None,
 
 
 def _tangent_size(scene: Scene) -> int:
-    """Arclength runs store every point's tangent (an exact resume, restarts)."""
-    if scene.continuation.method != "arclength":
+    """Runs of the one loop store every point's tangent (an exact resume, restarts)."""
+    if not scene.kkt_path:
         return 0
-    from vesicle.continuation.pseudo_arclength import tangent_size
+    from vesicle.continuation.path_state import tangent_size
 
     return tangent_size(grid_for(scene))
 
@@ -117,8 +117,8 @@ def run_resume(path, callback=None, stop_check=None, scene: Scene | None = None)
         raise ConfigError(f"{path}: the scene differs from the one this file was started with "
                           f"({_differences(scene, branch.scene)}); resume without --set/--config "
                           "changes, or start a new run")
-    if branch.scene.continuation.method == "arclength":
-        from vesicle.continuation.pseudo_arclength import restart_point
+    if branch.scene.kkt_path:
+        from vesicle.continuation.path_state import restart_point
 
         where = restart_point(branch)
     else:
@@ -170,7 +170,7 @@ def _drive(store, scene: Scene, callback, stop_check, resume_from: dict | None =
     """Run the driver on ``store``, noting in it why the run stopped if it did not finish."""
     callback = PointAdvice(scene, callback)
     try:
-        if scene.continuation.method == "arclength":
+        if scene.kkt_path:
             from vesicle.continuation.pseudo_arclength import ArclengthDriver
 
             driver = ArclengthDriver(scene, store, callback, stop_check, Summary(), origin)

@@ -311,7 +311,9 @@ class Scene:
     version: int = setting(1, "scene format: 1 (a file without the key, as every scene before "
                               "it) follows the natural method with penalties unless it says "
                               "otherwise; 2 makes continuation.method: arclength and "
-                              "model.constraints: exact the defaults", choices=(1, 2))
+                              "model.constraints: exact the defaults, and runs method: natural "
+                              "with exact constraints on the one loop (fixed-parameter KKT "
+                              "Newton, any parameter)", choices=(1, 2))
     name: str = setting("scene", "name of the scene, used for output files NAME.h5: not empty, "
                                  f"at most {MAX_NAME_LENGTH} characters, no path separators, "
                                  "control characters or leading dot")
@@ -335,9 +337,18 @@ class Scene:
             continuation = data["continuation"] = {"method": "arclength",
                                                    "stop_unresolved": True, **(continuation or {})}
             model = data.get("model")
-            if continuation["method"] == "arclength" and (model is None or isinstance(model, dict)):
+            if model is None or isinstance(model, dict):
                 data["model"] = {"constraints": "exact", **(model or {})}
         return data
+
+    @property
+    def kkt_path(self) -> bool:
+        """Whether the one continuation loop runs the scene (``pseudo_arclength``): method
+        arclength, and method natural in a version-2 scene with exact constraints. Else
+        the paper's natural driver (penalties, relaxation, jumps by bisection) runs it, as
+        it ran every scene before version 2."""
+        return self.continuation.method == "arclength" or (
+            self.version >= 2 and self.model.constraints == "exact")
 
     @property
     def h(self) -> float:
@@ -385,23 +396,25 @@ class Scene:
     def _validate_method(self) -> None:
         """The continuation method, the constraints and the parameter must fit together."""
         cs, model = self.continuation, self.model
-        if cs.method == "arclength":
-            if model.constraints != "exact":
-                raise ConfigError("continuation.method: arclength follows the KKT system of the "
-                                  "exact constraints; set model.constraints: exact (or method: "
-                                  "natural for the penalties)")
-            if self.domain.auto:
-                raise ConfigError("domain.auto: the fitted box is not supported by the arclength "
-                                  "driver; give the domain, or continuation.method: natural")
-        elif cs.parameter != "beta":
-            raise ConfigError(f"continuation.parameter: natural continuation follows beta only; "
-                              f"{cs.parameter} needs continuation.method: arclength (with "
-                              "model.constraints: exact)")
+        if cs.method == "arclength" and model.constraints != "exact":
+            raise ConfigError("continuation.method: arclength follows the KKT system of the "
+                              "exact constraints; set model.constraints: exact (or method: "
+                              "natural for the penalties)")
+        if self.kkt_path and self.domain.auto:
+            raise ConfigError(f"domain.auto: the fitted box is not supported by the "
+                              f"{cs.method} method of the one loop; give the domain, or "
+                              "continuation.method: natural with model.constraints: penalty")
+        if not self.kkt_path and cs.parameter != "beta":
+            raise ConfigError(f"continuation.parameter: the penalty driver's natural "
+                              f"continuation follows beta only; {cs.parameter} needs "
+                              "continuation.method: arclength (with model.constraints: exact), "
+                              "or version: 2")
         if model.constraints == "exact" and model.m_area == 0.0:
-            if cs.method != "arclength":
+            if not self.kkt_path:
                 raise ConfigError("model.constraints: exact with a free area (model.m_area = 0) "
-                                  "is the arclength method's volume-only KKT system; set "
-                                  "continuation.method: arclength, or constraints: penalty")
+                                  "is the one loop's volume-only KKT system; set "
+                                  "continuation.method: arclength (or version: 2), or "
+                                  "constraints: penalty")
             if cs.parameter == "beta":
                 raise ConfigError("continuation.parameter: beta is the area, which "
                                   "model.m_area = 0 leaves free; continue in alpha or c0")
