@@ -50,6 +50,12 @@ METHOD = ["continuation.method=arclength", "model.constraints=exact"]
 def run_variant(scene: Path, changes: str, out: Path) -> dict:
     """One run of ``scene`` with the ``continuation.arclength`` changes ``changes``."""
     sets = [f"continuation.arclength.{kv}" for kv in changes.split(",") if kv] + METHOD
+    return run_sets(scene, sets, out)
+
+
+def run_sets(scene: Path, sets: list[str], out: Path) -> dict:
+    """One run of ``scene`` with the settings ``sets`` (KEY=V) in its own process, one
+    thread: its figures (landscape_task.py's, and ``path_figures``)."""
     shutil.rmtree(out, ignore_errors=True)  # a finished file left there would be resumed: no work
     env = dict(os.environ, OMP_NUM_THREADS="1", MKL_NUM_THREADS="1", NUMBA_NUM_THREADS="1")
     command = [sys.executable, str(HERE / "landscape_task.py"), "--src", str(REPO),
@@ -58,7 +64,7 @@ def run_variant(scene: Path, changes: str, out: Path) -> dict:
         command += ["--set", s]
     proc = subprocess.run(command, capture_output=True, text=True, env=env, timeout=7200)
     if proc.returncode != 0:
-        raise SystemExit(f"{changes or 'default'}: the run failed\n{proc.stderr[-3000:]}")
+        raise SystemExit(f"{' '.join(sets)}: the run failed\n{proc.stderr[-3000:]}")
     figures = json.loads(proc.stdout.strip().splitlines()[-1])
     figures.update(path_figures(out / f"{figures['scene']}.h5"))
     return figures

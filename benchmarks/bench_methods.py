@@ -1,0 +1,102 @@
+"""The continuation methods on one scene: the paper's penalty driver against the one loop's
+natural and pseudo-arclength methods.
+
+    python benchmarks/bench_methods.py [--scene configs/torus.yaml] [--repeats 1]
+        [--out FIGURES.json] [--doc] [--quick]
+
+runs the scene three ways, interleaved over the repeats so that each sees the same load,
+each in its own process with one thread (``landscape_task.py``): as it stands (version 1:
+natural continuation with penalties, relaxation and bisection, the baseline), as a
+version-2 scene with ``continuation.method: natural`` (the one loop's ``methods.Natural``:
+a step in the parameter, KKT Newton at that fixed parameter) and as a version-2 scene
+(pseudo-arclength through folds). It prints CPU seconds, sparse factorisations, points,
+the parameter's distance covered along the computed paths (landings and the penalty
+driver's bisection points excluded: arclength covers more, since it computes the unstable
+parts too), the CPU per unit of the legs' span (what every method is asked: the stable
+branches from the start to each leg's end) with its ratio against the baseline, and the
+special points (so that a method that misses a fold or a jump shows it). ``--doc`` writes
+the table in docs/performance.md (block ``methods``). ``--quick`` runs the tutorial scene (a smoke run).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import sys
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+REPO = HERE.parent
+sys.path.insert(0, str(HERE))
+from bench_step_control import run_sets  # noqa: E402
+from doctable import doc_command, markdown_table, run_header, write_block  # noqa: E402
+
+METHODS = {
+    "penalty natural (version 1)": [],
+    "natural, one loop": ["version=2", "continuation.method=natural"],
+    "arclength, one loop": ["version=2"],
+}
+"""The baseline first: the paper's driver, which every shipped scene runs today."""
+
+
+def legs_span(scene: Path) -> float:
+    """The parameter's distance from the start through every leg's end."""
+    sys.path.insert(0, str(REPO))
+    import vesicle
+
+    loaded = vesicle.load_scene(scene)
+    ends = [loaded.parameter_value()] + [leg.to for leg in loaded.continuation.legs]
+    return sum(abs(b - a) for a, b in zip(ends, ends[1:]))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--scene", type=Path, default=REPO / "configs" / "torus.yaml")
+    parser.add_argument("--repeats", type=int, default=1)
+    parser.add_argument("--out", type=Path, default=None, help="write the figures as JSON")
+    parser.add_argument("--doc", action="store_true",
+                        help="write the table in docs/performance.md (block methods)")
+    parser.add_argument("--work", type=Path, default=REPO / "runs" / "bench-methods")
+    parser.add_argument("--quick", action="store_true", help="the tutorial scene (a smoke run)")
+    args = parser.parse_args()
+    if args.quick and args.doc:
+        parser.error("--quick is a smoke run: its table is not the doc's")
+    if args.quick:
+        args.scene, args.work = REPO / "configs" / "tutorial.yaml", args.work / "quick"
+    load_start = os.getloadavg()
+    runs: dict[str, list[dict]] = {name: [] for name in METHODS}
+    for repeat in range(args.repeats):
+        for k, (name, sets) in enumerate(METHODS.items()):
+            figures = run_sets(args.scene, sets, args.work / f"{k}-{repeat}")
+            runs[name].append(figures)
+            print(f"{name:28s} cpu {figures['cpu']:7.1f} s  factorisations "
+                  f"{figures['factorisations']:5d}  points {figures['points']:4d}  covered "
+                  f"{figures['covered']:.3f}", flush=True)
+    rows, base, span = [], None, legs_span(args.scene)
+    for name, figures in runs.items():
+        cpu = statistics.median(f["cpu"] for f in figures)
+        base = cpu if base is None else base
+        first = figures[0]
+        rows.append([name, " ".join(METHODS[name]) or "(as shipped)", f"{cpu:.1f}",
+                     first["factorisations"], first["points"], f"{first['covered']:.3f}",
+                     f"{cpu / span:.3f}", f"{base / cpu:.2f}x",
+                     ", ".join(first["special"])])
+    headers = ["method", "--set", "CPU s", "factorisations", "points", "beta covered",
+               f"CPU s per unit of the legs ({span:.3g})", "gain vs penalty natural",
+               "special points"]
+    table = markdown_table(headers, rows)
+    print(table)
+    if args.out is not None:
+        args.out.write_text(json.dumps(runs, indent=1))
+    if args.doc:
+        command = doc_command("bench_methods.py", repeats=(args.repeats, 1))
+        if args.scene != REPO / "configs" / "torus.yaml":
+            command += f" --scene {args.scene}"
+        write_block(REPO / "docs" / "performance.md", "methods", table,
+                    run_header(command, load_start, os.getloadavg()))
+
+
+if __name__ == "__main__":
+    main()
