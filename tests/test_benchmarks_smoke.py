@@ -103,3 +103,15 @@ def test_bench_step_control_quick(tmp_path):
     for (run,) in report.values():
         assert run["factorisations"] > 0 and run["points"] > 0 and run["covered"] > 0.5
         assert any(s.startswith("LP ") for s in run["special"])  # the tutorial's folds
+
+
+def test_bench_methods_quick(tmp_path):
+    report = run_script("bench_methods.py", tmp_path / "methods.json", "--work",
+                        str(tmp_path / "work"))
+    assert list(report) == ["penalty natural (version 1)", "natural, one loop",
+                            "arclength, one loop"]
+    for (run,) in report.values():
+        assert run["factorisations"] > 0 and run["points"] > 0
+        assert sum(s.startswith("JP ") for s in run["special"]) == 2  # the tutorial's jumps
+    (arclength,) = report["arclength, one loop"]
+    assert any(s.startswith("LP ") for s in arclength["special"])  # only it locates folds
