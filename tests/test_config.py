@@ -167,7 +167,8 @@ def test_a_stored_version_2_scene_reads_as_it_was_run():
 
 
 @pytest.mark.parametrize("extra, key", [(["version=3"], "version"),
-                                        (["version=2", "domain.auto=true"], "domain.auto")])
+                                        (["version=2", "model.m_area=0"],
+                                         "continuation.parameter")])
 def test_a_bad_version_or_what_version_2_cannot_run_names_the_key(extra, key):
     with pytest.raises(ConfigError) as error:
         load_scene("configs/tutorial.yaml", extra)

@@ -29,7 +29,8 @@ def test_the_plausibility_policy_is_the_librarys():
 def test_one_box_rule():
     # the margins that decide a refit are read by the rule alone
     assert _calls(r"\bmargins\(") == ["models/phasefield/domain.py"]
-    assert _calls(r"\bbox_refit\(") == ["continuation/natural.py", "continuation/start.py"]
+    assert _calls(r"\bbox_refit\(") == ["continuation/natural.py", "continuation/path_box.py",
+                                         "continuation/start.py"]
 
 
 def test_nothing_is_counted_by_monkey_patching():

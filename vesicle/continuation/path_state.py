@@ -36,6 +36,7 @@ class PathState:
     pending: list | None = None  # [row, step]: the Morse index changed between that row
     # and the next; a branch point is located once the step after confirms the change
     z_centre: float | None = None
+    box: list | None = None    # domain.auto: [m, j0, n] of the box in the frame (None: all)
 
     def to_json(self) -> str:
         return json.dumps(dataclasses.asdict(self), sort_keys=True)

@@ -35,13 +35,14 @@ import numpy as np
 from vesicle.analysis.verdict_3d import PointVerdicts
 from vesicle.continuation import algebra as al
 from vesicle.continuation.methods import method_for
+from vesicle.continuation.path_box import BoxRefits, PathBox
 from vesicle.continuation.path_state import (
     PathState,
     direction_of,
     tangent_row,
 )
 from vesicle.continuation.special_points import Located, SpecialPoints, Unlocated
-from vesicle.continuation.start import grid_for, problem_for, seed_centre
+from vesicle.continuation.start import problem_for, seed_centre
 from vesicle.errors import SolverError
 from vesicle.io.branch import Stop, StopReason
 from vesicle.models.phasefield.constrained import KKTOptions, VesicleSystem, newton, solve_from_seed
@@ -55,7 +56,7 @@ log = logging.getLogger(__name__)
 
 
 
-class ArclengthDriver(SpecialPoints):
+class ArclengthDriver(SpecialPoints, BoxRefits):
     """Runs the legs of a scene by pseudo-arclength, writing points to ``store``."""
 
     def __init__(self, scene, store, callback=None, stop_check=None, summary=None, origin=None):
@@ -63,7 +64,7 @@ class ArclengthDriver(SpecialPoints):
         self.origin = origin
         self.store, self.callback, self.stop_check = store, callback, stop_check
         self.summary = summary
-        self.grid = grid_for(scene)
+        self.box = PathBox(scene)  # the frame, and the box the path works on (domain.auto)
         self.options = self.cs.arclength
         self.method = method_for(scene)  # how a step predicts and corrects (methods.py)
         self.kkt = KKTOptions(tolerance=scene.solver.tolerance,
@@ -88,6 +89,11 @@ class ArclengthDriver(SpecialPoints):
         ends = [scene.parameter_value()] + [leg.to for leg in self.cs.legs]
         self.p_range = (min(ends) if self.cs.parameter_min is None else self.cs.parameter_min,
                         max(ends) if self.cs.parameter_max is None else self.cs.parameter_max)
+
+    @property
+    def grid(self):
+        """The grid the path works on: the box (the frame unless domain.auto)."""
+        return self.box.grid
 
     def problem(self, p: float | None = None):
         """The scene's (penalised) problem, at parameter value ``p`` if given."""
@@ -138,9 +144,12 @@ class ArclengthDriver(SpecialPoints):
 
     def _from_seed(self) -> tuple[al.BranchPoint, int]:
         scene = self.scene
-        u0, info = build_seed(self.grid, scene.model, scene.seed,
-                              centre=seed_centre(scene, self.grid))
+        frame = self.box.frame
+        u0, info = build_seed(frame, scene.model, scene.seed, centre=seed_centre(scene, frame))
         self.state.z_centre = float(info.centre)
+        self.box.fit(u0)
+        self.state.box = self.box.stored()
+        u0 = self.box.from_frame(u0)
         result, relaxed, system = solve_from_seed(self.problem(), u0, scene.solver, self.kkt,
                                                   self.workspace, self.parameter,
                                                   free_area=self.free_area)
@@ -149,6 +158,7 @@ class ArclengthDriver(SpecialPoints):
             raise SolverError(f"the {scene.seed.shape} seed did not converge at "
                               f"{self.cs.parameter} = {scene.parameter_value():g} "
                               f"({result.reason})")
+        system, result = self._settle_box(system, result)
         self.norm = al.default_norm(system)
         point = al.start(system, result.state.u, result.state.lam, self.norm,
                          self._direction(system.p))
@@ -160,14 +170,18 @@ class ArclengthDriver(SpecialPoints):
         for a tangent, so that the first step leaves a branch point along the other branch."""
         origin = self.origin
         self.state.z_centre = origin.z_centre
+        u_frame = origin.field(self.box.frame)
+        self.box.fit(u_frame)
+        self.state.box = self.box.stored()
         system = self.system(self.problem())
         value = origin.value
         lam = np.array([value(f"lambda_{name}") for name in system.names], dtype=float)
         lam[~np.isfinite(lam)] = 0.0
-        result = newton(system, origin.field(self.grid).ravel(), lam)
+        result = newton(system, self.box.from_frame(u_frame).ravel(), lam)
         if not result.converged:
             raise SolverError(f"--from: the point labelled {origin.label} of {origin.path} does "
                               f"not converge on this scene ({result.reason})")
+        system, result = self._settle_box(system, result)
         self.norm = al.default_norm(system)
         direction = origin.direction or self._direction(system.p)
         if origin.switch:
@@ -176,15 +190,16 @@ class ArclengthDriver(SpecialPoints):
                 raise SolverError(f"--switch: the point labelled {origin.label} of "
                                   f"{origin.path} has no critical eigenvector (only LP and BP "
                                   "points of arclength runs do)")
-            psi = al.Direction(direction * mode.ravel(), np.zeros(system.count), 0.0)
+            psi = al.Direction(direction * self.box.from_frame(mode).ravel(),
+                               np.zeros(system.count), 0.0)
             tangent = psi.scaled(1.0 / self.norm.norm(psi))
             morse = result.morse_index
             if morse is None:  # converged as it stood: factorise once for the inertia
                 morse = system.linearise(result.state).morse_index
             return al.BranchPoint(system, result.state, tangent, morse), result.iterations
         stored = origin.branch.tangent(origin.row)
-        if stored is not None and np.all(np.isfinite(stored[: self.grid.size])):
-            tangent = direction_of(stored, system)
+        if stored is not None and np.all(np.isfinite(stored[: self.box.frame.size])):
+            tangent = direction_of(self.box.tangent_from_frame(stored), system)
             point = al.BranchPoint(system, result.state, tangent, result.morse_index)
         else:
             point = al.start(system, result.state.u, result.state.lam, self.norm, direction)
@@ -244,6 +259,7 @@ class ArclengthDriver(SpecialPoints):
                                     target, resumed=True)
             if done is not None:
                 return done
+            here = self._refit_box(here)
         while True:
             if self.stop_check is not None:
                 self.stop_check()
@@ -269,6 +285,7 @@ class ArclengthDriver(SpecialPoints):
             done = self._after_step(before, here, direction, target)
             if done is not None:
                 return done
+            here = self._refit_box(here)
 
     def _after_step(self, before: Located, here: Located, direction: int, target: float,
                     resumed: bool = False) -> tuple[Stop, Located] | None:
@@ -303,7 +320,7 @@ class ArclengthDriver(SpecialPoints):
         if not lo - 1e-12 * max(1.0, abs(lo)) <= p <= hi + 1e-12 * max(1.0, abs(hi)):
             return Stop(StopReason.RANGE, f"{self.cs.parameter} = {p:.6g} left "
                         f"[{lo:g}, {hi:g}]")
-        if here.record["touches_boundary"]:
+        if here.record["touches_boundary"] and self.box.whole:  # a box grows instead
             return Stop(StopReason.DOMAIN, f"the interface touches the domain boundary at "
                         f"{self.cs.parameter} = {p:.6g}; enlarge domain.r_max / domain.z_length")
         if self._returned(here):
@@ -316,9 +333,10 @@ class ArclengthDriver(SpecialPoints):
         s = self.method.length(here.point, self.state.s or self._first_step())
         if self.origin_u is None or self.state.arclength < 4.0 * s:
             return False
-        gap = here.point.u.ravel() - self.origin_u.ravel()
+        gap = self.box.to_frame(here.point.u).ravel() - self.origin_u.ravel()
         p_gap = here.point.p - float(self._row_value("parameter", self.state.origin))
-        distance = math.sqrt(self.norm.state * float(np.sum(self.norm.weights * gap * gap))
+        weights = self.box.frame.weights.ravel()
+        distance = math.sqrt(self.norm.state * float(np.sum(weights * gap * gap))
                              + self.norm.parameter * p_gap * p_gap)
         return distance < 0.5 * s
 
@@ -405,7 +423,7 @@ class ArclengthDriver(SpecialPoints):
                       branch=branch, sharp=sharp)
         number = self._label_number(label, point) if label else 0
         mode = -1 if located is None else self.store.append_mode(
-            located.eigenvector.reshape(self.grid.shape))
+            self.box.to_frame(located.eigenvector, fill=0.0))
         morse = -1 if point.morse_index is None else int(point.morse_index)
         fields_3d = self._fields_3d(point, morse, bool(label))
         record = point_record(
@@ -418,8 +436,8 @@ class ArclengthDriver(SpecialPoints):
             critical_asymmetry=math.nan if located is None else located.asymmetry, mode=mode,
             prev=-1 if prev is None else prev.row, state=self.state.to_json(),
             shape_distance=math.nan, **fields_3d)
-        entry.index = self.store.append_point(record, point.u.reshape(self.grid.shape), None,
-                                              tangent_row(point))
+        entry.index = self.store.append_point(record, self.box.to_frame(point.u), None,
+                                              self.box.tangent_to_frame(tangent_row(point)))
         self.summary.points += 1
         if self.callback is not None:
             self.callback(entry, record)
@@ -455,10 +473,11 @@ class ArclengthDriver(SpecialPoints):
         return self.resumed.points[name][row]
 
     def _phi(self, row: int) -> np.ndarray | None:
+        """phi of a recorded row in the frame's layout (as the file has it)."""
         if row < 0:
             return None
         if row in self.kept:
-            return self.kept[row].point.u
+            return self.box.to_frame(self.kept[row].point.u)
         return self.resumed.phi(row)
 
     def _located(self, row: int) -> Located:
@@ -469,8 +488,8 @@ class ArclengthDriver(SpecialPoints):
         record = {name: _plain(branch.points[name][row]) for name in branch.points}
         system = self.system(self.problem(float(record["parameter"])))
         lam = np.array([record[f"lambda_{name}"] for name in system.names], dtype=float)
-        state = system.evaluate(branch.phi(row).ravel(), lam)
-        t = direction_of(branch.tangent(row), system)
+        state = system.evaluate(self.box.from_frame(branch.phi(row)).ravel(), lam)
+        t = direction_of(self.box.tangent_from_frame(branch.tangent(row)), system)
         morse = int(record["morse_index"])
         point = al.BranchPoint(system, state, t, None if morse < 0 else morse)
         shape = ShapeClass(str(record["shape"]), int(record["components"]),
@@ -485,6 +504,7 @@ class ArclengthDriver(SpecialPoints):
         """Go on from the last checkpoint (a path point's or an event's state)."""
         self.resumed = resume["branch"]
         self.state = PathState.from_json(resume["state"])
+        self.box.restore(self.state.box)
         self.summary.points = resume["keep"]
         self.norm = al.default_norm(self.system(self.problem()))
         self.store.append_event("resumed", f"from point {resume['row']}", leg=self.state.leg,

@@ -131,14 +131,15 @@ class SpecialPoints:
         (the same type, parameter to 1e-7 and state to 1e-6, the revisit test) if the run
         labelled it before, else the next number. The tutorial's second leg found both of
         the first leg's folds and both of its ends again, and numbered them anew."""
+        here = self.box.to_frame(point.u)  # the layout of the file's rows (domain.auto)
         for other, p, u, label in self._first_labels:
             if other == kind and abs(point.p - p) <= 1e-7 * max(1.0, abs(p)) and shape_distance(
-                    self.norm.weights, self.scene.model.alpha, point.u, u) < 1e-6:
+                    self.box.frame.weights, self.scene.model.alpha, here, u) < 1e-6:
                 log.info("the %s at %s = %.6g is LAB %d again", kind, self.cs.parameter,
                          point.p, label)
                 return label
         self.state.labels += 1
-        self._first_labels.append((kind, point.p, point.u, self.state.labels))
+        self._first_labels.append((kind, point.p, here, self.state.labels))
         return self.state.labels
 
     def _restore_labels(self, keep: int) -> None:
@@ -158,14 +159,15 @@ class SpecialPoints:
         """A special point this path located before (the same parameter and state): the
         path retraces itself or runs round a closed loop, and would do so until its budget
         (seen on the ball-pancake-torus's unstable part: one fold met 16 times)."""
+        here = self.box.to_frame(found.point.u)  # the layout of the file's rows
         for p, u in self._specials:
             if abs(found.p - p) <= 1e-7 * max(1.0, abs(p)) and shape_distance(
-                    self.norm.weights, self.scene.model.alpha, found.point.u, u) < 1e-6:
+                    self.box.frame.weights, self.scene.model.alpha, here, u) < 1e-6:
                 self._revisited = (f"the path came back to the {kind.replace('_', ' ')} at "
                                    f"{self.cs.parameter} = {found.p:.6g}: it retraces itself "
                                    "or runs round a closed loop")
                 log.warning(self._revisited)
-        self._specials.append((found.p, found.point.u))
+        self._specials.append((found.p, here))
 
     def _jump_unlocated(self, here: Located, direction: int) -> None:
         """Stability is lost between two points where no simple branch point was located (an

@@ -400,10 +400,6 @@ class Scene:
             raise ConfigError("continuation.method: arclength follows the KKT system of the "
                               "exact constraints; set model.constraints: exact (or method: "
                               "natural for the penalties)")
-        if self.kkt_path and self.domain.auto:
-            raise ConfigError(f"domain.auto: the fitted box is not supported by the "
-                              f"{cs.method} method of the one loop; give the domain, or "
-                              "continuation.method: natural with model.constraints: penalty")
         if not self.kkt_path and cs.parameter != "beta":
             raise ConfigError(f"continuation.parameter: the penalty driver's natural "
                               f"continuation follows beta only; {cs.parameter} needs "
