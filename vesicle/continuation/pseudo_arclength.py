@@ -252,9 +252,10 @@ class ArclengthDriver(SpecialPoints, BoxRefits):
             else:
                 here = dataclasses.replace(here, point=_oriented(here.point, direction))
         self.origin_u = self._phi(self.state.origin)
-        self._specials, self._revisited = [], None  # located on this path: (p, u)
+        self._specials, self._revisited = [], None  # located on this path: (kind, p, u)
         s = self.state.s or self._first_step()
         if resumed == "step":  # what followed the step may not have been done before the kill
+            self._restore_specials(here.row)
             done = self._after_step(self._located(int(here.record["prev"])), here, direction,
                                     target, resumed=True)
             if done is not None:

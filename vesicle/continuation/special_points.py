@@ -114,7 +114,15 @@ class SpecialPoints:
             if jumps:
                 self._jump_unlocated(here, direction)
             return False
-        self._note_revisit(kind, found)
+        again = self._note_revisit(kind, found)
+        if again is not None and again != kind:
+            # the Morse index of the point after a fold can lag the turn (its eigenvalue is
+            # still near zero), so the fold's own index change is met again as a branch point
+            # that locates onto the fold (the cherry at eps 0.02, three points past it):
+            # one event, already recorded, not a retrace
+            log.info("the %s located at %s = %.6g is the %s located there before: one event",
+                     kind.replace("_", " "), self.cs.parameter, found.p, again.replace("_", " "))
+            return False
         special = self._record(found.point, "special", 0.0, found.iterations, prev=here,
                                label="LP" if kind == "fold" else "BP", located=found,
                                arclength=float(here.record["arclength"]) + abs(found.step))
@@ -155,19 +163,32 @@ class SpecialPoints:
                                            self.resumed.phi(row), label))
         self.state.labels = max([self.state.labels, *seen])
 
-    def _note_revisit(self, kind: str, found) -> None:
-        """A special point this path located before (the same parameter and state): the
-        path retraces itself or runs round a closed loop, and would do so until its budget
-        (seen on the ball-pancake-torus's unstable part: one fold met 16 times)."""
+    def _restore_specials(self, last: int) -> None:
+        """The special points this path located up to row ``last`` of the resumed file, as
+        ``_note_revisit`` had them before the stop (the path's rows follow its origin)."""
+        points, kinds = self.resumed.points, {"LP": "fold", "BP": "branch_point"}
+        self._specials = [(kinds[str(points["type"][row])], float(points["parameter"][row]),
+                           self.resumed.phi(row))
+                          for row in range(self.state.origin + 1, last + 1)
+                          if points["kind"][row] == "special" and str(points["type"][row]) in kinds]
+
+    def _note_revisit(self, kind: str, found) -> str | None:
+        """The kind of a special point this path located before at the same parameter and
+        state, or None. Met again as the same kind, the path retraces itself or runs round a
+        closed loop, and would do so until its budget (seen on the ball-pancake-torus's
+        unstable part: one fold met 16 times): ``_revisited`` says so and the path stops."""
         here = self.box.to_frame(found.point.u)  # the layout of the file's rows
-        for p, u in self._specials:
+        for other, p, u in self._specials:
             if abs(found.p - p) <= 1e-7 * max(1.0, abs(p)) and shape_distance(
                     self.box.frame.weights, self.scene.model.alpha, here, u) < 1e-6:
-                self._revisited = (f"the path came back to the {kind.replace('_', ' ')} at "
-                                   f"{self.cs.parameter} = {found.p:.6g}: it retraces itself "
-                                   "or runs round a closed loop")
-                log.warning(self._revisited)
-        self._specials.append((found.p, here))
+                if other == kind:
+                    self._revisited = (f"the path came back to the {kind.replace('_', ' ')} at "
+                                       f"{self.cs.parameter} = {found.p:.6g}: it retraces "
+                                       "itself or runs round a closed loop")
+                    log.warning(self._revisited)
+                return other
+        self._specials.append((kind, found.p, here))
+        return None
 
     def _jump_unlocated(self, here: Located, direction: int) -> None:
         """Stability is lost between two points where no simple branch point was located (an
