@@ -14,7 +14,9 @@ of the point (diagnostics, classification, the HDF5 row and field, the callback)
 drivers run with the best linear solver available (PARDISO when installed) and write a
 branch file; the natural driver runs twice, with its defaults (eigenvalues at every point,
 the stability the arclength driver gets from its factorisation for nothing) and with
-``stability: jumps`` (no eigenvalues, its cheapest). Warm points exclude each run's first.
+``stability: jumps`` (no eigenvalues, its cheapest). The last row is the one loop's natural
+method (a version-2 scene: a step in beta, KKT Newton at fixed beta, the Morse index from
+the factorisation as arclength has it). Warm points exclude each run's first.
 """
 
 from __future__ import annotations
@@ -129,13 +131,17 @@ def main() -> int:
                                              "model.constraints=exact"])
     natural = vesicle.load_scene(args.config, [*common, "continuation.stability=points"])
     cheap = vesicle.load_scene(args.config, [*common, "continuation.stability=jumps"])
+    loop_natural = vesicle.load_scene(args.config, [*common, "version=2",
+                                                    "continuation.method=natural"])
     load = os.getloadavg()[0]
     rows = [run(exact, "arclength, exact constraints",
                 (arclength_driver.ArclengthDriver, "_record")),
             run(natural, "natural, penalties (stability at every point)",
                 (continuation.Continuation, "_record")),
             run(cheap, "natural, penalties (stability: jumps)",
-                (continuation.Continuation, "_record"))]
+                (continuation.Continuation, "_record")),
+            run(loop_natural, "natural on the one loop, exact constraints (version 2)",
+                (arclength_driver.ArclengthDriver, "_record"))]
     result = {"date": datetime.datetime.now().isoformat(timespec="seconds"),
               "command": " ".join(["python", "benchmarks/bench_arclength.py", *sys.argv[1:]]),
               "load_1min": [load, os.getloadavg()[0]], "scene": args.config,
