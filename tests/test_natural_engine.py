@@ -126,3 +126,16 @@ def test_a_stopped_natural_run_resumes_to_the_same_file(runs, tmp_path, count):
                                 callback=_stop_after(count))
     assert len(vesicle.read_branch(path)) == count
     assert_same_run(vesicle.resume_branch(path), runs["natural"])
+
+
+def test_a_natural_restart_from_a_label_reproduces_the_point(runs, tmp_path):
+    """--from the landing of the first jump (JP): the point itself, then the torus branch
+    up to the leg's end, by the loop's natural method."""
+    nat = runs["natural"]
+    row = list(nat.points["type"]).index("JP")
+    origin = vesicle.Origin(nat.path, int(nat.points["label"][row]))
+    scene = vesicle.restart_scene(origin, overrides=["continuation.legs=[{to: 6.3}]"])
+    assert scene.kkt_path and isinstance(method_for(scene), Natural)
+    again = vesicle.continue_branch(scene, path=tmp_path / "again.h5", origin=origin)
+    assert abs(again.points["W"][0] - nat.points["W"][row]) <= 1e-10 * nat.points["W"][row]
+    assert again.points["beta"][-1] == 6.3 and set(again.points["shape"]) == {"torus"}
