@@ -113,5 +113,6 @@ def test_bench_methods_quick(tmp_path):
     for (run,) in report.values():
         assert run["factorisations"] > 0 and run["points"] > 0
         assert sum(s.startswith("JP ") for s in run["special"]) == 2  # the tutorial's jumps
-    (arclength,) = report["arclength, one loop"]
-    assert any(s.startswith("LP ") for s in arclength["special"])  # only it locates folds
+    for name in ("natural, one loop", "arclength, one loop"):  # the loop locates the folds
+        (run,) = report[name]
+        assert sum(s.startswith("LP ") for s in run["special"]) >= 2

@@ -46,20 +46,24 @@ def test_a_version_2_natural_scene_runs_on_the_one_loop():
     assert not vesicle.load_scene(TUTORIAL, NATURAL + ["model.constraints=penalty"]).kkt_path
 
 
-def test_natural_stops_at_each_fold_and_jumps_where_arclength_locates_it(runs):
+def test_natural_locates_each_fold_as_arclength_does_and_jumps_from_it(runs):
+    """Natural cannot step past a fold; one arclength step from its last point goes round
+    it, and the fold is located and jumped from as on an arclength path: the same LP and
+    the same landing, to the location's tolerance."""
     nat, arc = runs["natural"], runs["arclength"]
-    folds = sorted(float(p) for p, t in zip(arc.points["beta"], arc.points["type"],
-                                            strict=True) if t == "LP")
-    jumps = nat.jump_records()
-    assert [j["kind"] for j in jumps][:2] == ["jump", "jump"]
-    up, down = jumps[0], jumps[1]
-    # natural cannot pass a fold: its last stable point lies just before the located fold
-    # (within a few step_min), and the jump lands past it on the arclength's landing branch
-    assert up["shape_from"] == "dimpled-disc" and up["shape_to"] == "torus"
-    assert 0.0 < folds[-1] - up["beta_before"] < 5e-3
-    assert down["shape_from"] == "torus" and down["shape_to"] == "dimpled-disc"
-    assert 0.0 < down["beta_before"] - folds[0] < 5e-3
-    assert all(m == 0 for m in nat.points["morse_index"])  # natural stays on stable parts
+
+    def specials(branch, kind):
+        return sorted({round(float(p), 8) for p, t in zip(branch.points["beta"],
+                                                          branch.points["type"], strict=True)
+                       if t == kind})
+
+    assert specials(nat, "LP") == specials(arc, "LP") and len(specials(nat, "LP")) == 2
+    assert specials(nat, "JP") == specials(arc, "JP")
+    up, down = nat.jump_records()[:2]
+    assert (up["shape_from"], up["shape_to"]) == ("dimpled-disc", "torus")
+    assert (down["shape_from"], down["shape_to"]) == ("torus", "dimpled-disc")
+    path = [i for i, k in enumerate(nat.points["kind"]) if k in ("start", "step", "end")]
+    assert all(nat.points["morse_index"][i] == 0 for i in path)  # natural: stable parts
     assert nat.tangent(0) is not None  # the loop's file: tangents for restarts
 
 
@@ -75,8 +79,8 @@ def test_both_methods_agree_where_both_solve_at_one_parameter_value(runs):
 
 
 def test_every_natural_point_lies_on_the_arclength_branch(runs):
-    """Newton at each natural point's beta from the arclength point nearest on the same
-    side of the jump converges to the natural state, to Newton's tolerance."""
+    """Newton at each natural path point's beta from the arclength point nearest on the
+    same side of the jump converges to the natural state, to Newton's tolerance."""
     nat, arc = runs["natural"], runs["arclength"]
     scene = vesicle.load_scene(TUTORIAL, ARCLENGTH)
     grid, parameter = grid_for(scene), al.parameter("beta")
@@ -86,6 +90,8 @@ def test_every_natural_point_lies_on_the_arclength_branch(runs):
     stable = [i for i in range(len(arc)) if arc.points["morse_index"][i] == 0]
     checked = 0
     for i in range(len(nat)):
+        if nat.points["kind"][i] not in ("start", "step", "end"):
+            continue  # a fold's state is only as sharp as its location (1.9e-6 at the LP)
         beta, shape = float(nat.points["beta"][i]), nat.points["shape"][i]
         near = min((j for j in stable if arc.points["shape"][j] == shape),
                    key=lambda j: abs(float(arc.points["beta"][j]) - beta))

@@ -270,7 +270,8 @@ class ArclengthDriver(SpecialPoints, BoxRefits):
             new, signals, s_next = self._step(here.point, s)
             if new is None:
                 if s_next < self.method.smallest:
-                    return self._cannot_step(here, direction, main), self._label(here, "MX")
+                    stop, label = self._cannot_step(here, direction, main)
+                    return stop, self._label(here, label)
                 s = s_next
                 continue
             special = self._special(here, new, signals) if self.cs.special_points else None
@@ -348,14 +349,19 @@ class ArclengthDriver(SpecialPoints, BoxRefits):
             return leg.step
         return self.method.first
 
-    def _cannot_step(self, here: Located, direction: int, main: bool) -> Stop:
-        """Why a path ends where its step fell below the smallest. Natural continuation
-        cannot pass a fold: a stable main path that ends so, heading the leg's way, is
-        where a vesicle jumps (``_jump`` from the last point, as from an unlocated loss
-        of stability; from the point before, when the last step raised the Morse index)."""
+    def _cannot_step(self, here: Located, direction: int, main: bool) -> tuple[Stop, str]:
+        """Why a path ends where its step fell below the smallest, and the label of its last
+        point. Natural continuation cannot pass a fold: one pseudo-arclength step from its
+        last point goes round it, and the fold is located (LP) and jumped from as on an
+        arclength path (``_fold_past``). Where that finds no fold, a stable main path that
+        ends heading the leg's way is still where a vesicle jumps (from the last point, or
+        from the point before when the last step raised the Morse index)."""
         at = f"{self.cs.parameter} = {here.point.p:.6g}"
         if self.method.passes_folds:
-            return Stop(StopReason.STEP_MIN, f"no convergence near {at}")
+            return Stop(StopReason.STEP_MIN, f"no convergence near {at}"), "MX"
+        if here.point.morse_index == 0 and self._fold_past(here):
+            return Stop(StopReason.STEP_MIN, f"natural continuation ends at the fold after "
+                        f"{at} (LP)"), "EP"
         stable = here
         if here.point.morse_index != 0 and self.state.pending is not None:
             # the index grew on the last step (a branch point, not yet confirmed, and the
@@ -364,8 +370,22 @@ class ArclengthDriver(SpecialPoints, BoxRefits):
         heading = stable.point.tangent.p * direction > 0
         if main and stable.point.morse_index == 0 and heading and self.cs.follow_jumps:
             self._jump(stable, Unlocated(stable.point.p, stable.point, kind="fold"), direction)
-        return Stop(StopReason.STEP_MIN, f"natural continuation cannot go on past {at} (a fold "
-                    "or a turn of the branch)")
+        return Stop(StopReason.STEP_MIN, f"natural continuation cannot go on past {at} (a "
+                    "turn of the branch not located)"), "MX"
+
+    def _fold_past(self, here: Located) -> bool:
+        """One pseudo-arclength step from ``here`` (halved up to three times); True when it
+        went round a fold, which ``_locate`` then records with its jump."""
+        s = self.cs.arclength_step
+        for _ in range(4):
+            new, signals = al.step(here.point, s, self.norm, self.options)
+            if new is not None:
+                break
+            s *= self.options.shrink
+        else:
+            return False
+        return al.special_point(here.point, new) == "fold" and \
+            self._locate("fold", here, new, signals.step)
 
     def _step(self, point: al.BranchPoint, s: float):
         """One corrected step (s > 0 along the tangent); a point that converged but is
