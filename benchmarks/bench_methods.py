@@ -21,7 +21,6 @@ the table in docs/performance.md (block ``methods``). ``--quick`` runs the tutor
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import statistics
 import sys
@@ -30,8 +29,8 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent
 sys.path.insert(0, str(HERE))
-from bench_step_control import run_sets  # noqa: E402
-from doctable import doc_command, markdown_table, run_header, write_block  # noqa: E402
+from bench_step_control import interleaved, publish  # noqa: E402
+from doctable import markdown_table  # noqa: E402
 
 METHODS = {
     "penalty natural (version 1)": [],
@@ -66,14 +65,7 @@ def main() -> None:
     if args.quick:
         args.scene, args.work = REPO / "configs" / "tutorial.yaml", args.work / "quick"
     load_start = os.getloadavg()
-    runs: dict[str, list[dict]] = {name: [] for name in METHODS}
-    for repeat in range(args.repeats):
-        for k, (name, sets) in enumerate(METHODS.items()):
-            figures = run_sets(args.scene, sets, args.work / f"{k}-{repeat}")
-            runs[name].append(figures)
-            print(f"{name:28s} cpu {figures['cpu']:7.1f} s  factorisations "
-                  f"{figures['factorisations']:5d}  points {figures['points']:4d}  covered "
-                  f"{figures['covered']:.3f}", flush=True)
+    runs = interleaved(args, METHODS)
     rows, base, span = [], None, legs_span(args.scene)
     for name, figures in runs.items():
         cpu = statistics.median(f["cpu"] for f in figures)
@@ -86,16 +78,7 @@ def main() -> None:
     headers = ["method", "--set", "CPU s", "factorisations", "points", "beta covered",
                f"CPU s per unit of the legs ({span:.3g})", "gain vs penalty natural",
                "special points"]
-    table = markdown_table(headers, rows)
-    print(table)
-    if args.out is not None:
-        args.out.write_text(json.dumps(runs, indent=1))
-    if args.doc:
-        command = doc_command("bench_methods.py", repeats=(args.repeats, 1))
-        if args.scene != REPO / "configs" / "torus.yaml":
-            command += f" --scene {args.scene}"
-        write_block(REPO / "docs" / "performance.md", "methods", table,
-                    run_header(command, load_start, os.getloadavg()))
+    publish(args, "bench_methods.py", "methods", markdown_table(headers, rows), runs, load_start)
 
 
 if __name__ == "__main__":

@@ -47,10 +47,23 @@ today's defaults (a location ends when its test function stalls), larger step ta
 METHOD = ["continuation.method=arclength", "model.constraints=exact"]
 
 
-def run_variant(scene: Path, changes: str, out: Path) -> dict:
-    """One run of ``scene`` with the ``continuation.arclength`` changes ``changes``."""
-    sets = [f"continuation.arclength.{kv}" for kv in changes.split(",") if kv] + METHOD
-    return run_sets(scene, sets, out)
+def variant_sets(changes: str) -> list[str]:
+    """The settings of a variant: the ``continuation.arclength`` changes, by arclength."""
+    return [f"continuation.arclength.{kv}" for kv in changes.split(",") if kv] + METHOD
+
+
+def interleaved(args, setups: dict[str, list[str]]) -> dict[str, list[dict]]:
+    """Each setup (name: settings) run once per repeat, interleaved so that every setup
+    sees the same load; the figures of each run, printed as they come."""
+    runs: dict[str, list[dict]] = {name: [] for name in setups}
+    for repeat in range(args.repeats):
+        for k, (name, sets) in enumerate(setups.items()):
+            figures = run_sets(args.scene, sets, args.work / f"{k}-{repeat}")
+            runs[name].append(figures)
+            print(f"{name:28s} cpu {figures['cpu']:7.1f} s  factorisations "
+                  f"{figures['factorisations']:5d}  points {figures['points']:4d}  covered "
+                  f"{figures['covered']:.3f}", flush=True)
+    return runs
 
 
 def run_sets(scene: Path, sets: list[str], out: Path) -> dict:
@@ -105,14 +118,7 @@ def main() -> None:
         args.scene, variants = REPO / "configs" / "tutorial.yaml", dict(list(variants.items())[:2])
         args.work = args.work / "quick"
     load_start = os.getloadavg()
-    runs: dict[str, list[dict]] = {name: [] for name in variants}
-    for repeat in range(args.repeats):
-        for k, (name, changes) in enumerate(variants.items()):
-            figures = run_variant(args.scene, changes, args.work / f"{k}-{repeat}")
-            runs[name].append(figures)
-            print(f"{name:24s} cpu {figures['cpu']:7.1f} s  factorisations "
-                  f"{figures['factorisations']:5d}  points {figures['points']:4d}  covered "
-                  f"{figures['covered']:.3f}", flush=True)
+    runs = interleaved(args, {name: variant_sets(changes) for name, changes in variants.items()})
     rows, base = [], None
     for name, figures in runs.items():
         cpu = statistics.median(f["cpu"] for f in figures)
@@ -124,15 +130,21 @@ def main() -> None:
                      f"{base / per_unit:.2f}x", ", ".join(first["special"])])
     headers = ["variant", "continuation.arclength", "CPU s", "factorisations", "points",
                "beta covered", "CPU s per unit beta", "gain vs old", "special points"]
-    table = markdown_table(headers, rows)
+    publish(args, "bench_step_control.py", "step-control", markdown_table(headers, rows), runs,
+            load_start)
+
+
+def publish(args, script: str, block: str, table: str, runs: dict, load_start) -> None:
+    """Print the table, write the figures (``--out``) and the block ``block`` of
+    docs/performance.md (``--doc``) with the command that made it."""
     print(table)
     if args.out is not None:
         args.out.write_text(json.dumps(runs, indent=1))
     if args.doc:
-        command = doc_command("bench_step_control.py", repeats=(args.repeats, 1))
+        command = doc_command(script, repeats=(args.repeats, 1))
         if args.scene != REPO / "configs" / "torus.yaml":
             command += f" --scene {args.scene}"
-        write_block(REPO / "docs" / "performance.md", "step-control", table,
+        write_block(REPO / "docs" / "performance.md", block, table,
                     run_header(command, load_start, os.getloadavg()))
 
 
