@@ -168,33 +168,14 @@ def mode_choice(entries) -> dict | None:
 def deformed_surface(branch, row: int, psi: np.ndarray, m: int):
     """(surface, displacement): the membrane of point ``row`` and its outward displacement
     s = A psi / |grad phi| cos(m theta) along the normal (the zero level set of
-    phi + t psi cos(m theta) to first order in t), A scaled to AMPLITUDE of the body."""
-    from scipy.interpolate import RectBivariateSpline
-
-    from vesicle.models.phasefield.grid import unfold
-    from vesicle.shapes.surface import FieldSpline, state_surface
+    phi + t psi cos(m theta) to first order in t), A scaled to AMPLITUDE of the body
+    (``vesicle.plotting.surface3d.mode_displacement``, what plot-branch --view 3d draws)."""
+    from vesicle.plotting.surface3d import mode_displacement
+    from vesicle.shapes.surface import state_surface
 
     grid, u = branch.grid, branch.phi(row)
     surface = state_surface(grid, u, segments=96)
-    full, field = verdict_3d.unfolded(grid, psi)
-    full_grid, _ = unfold(grid, u)
-    x, y, z = surface.points.T
-    r = np.hypot(x, y)
-    theta = np.arctan2(y, x)
-    # across the axis psi(-r) = (-1)^m psi(r) (the node across it, at theta + pi): so the
-    # first ring interpolates to the axis value psi ~ r^m requires, not to psi(r_0)
-    axis_r = np.concatenate([-full_grid.r[::-1], full_grid.r])
-    axis_field = np.vstack([(-1.0) ** m * field[::-1], field])
-    inside = np.column_stack([np.minimum(r, full_grid.r[-1]),
-                              np.clip(z, full_grid.z[0], full_grid.z[-1])])
-    values = RectBivariateSpline(axis_r, full_grid.z, axis_field).ev(*inside.T)
-    spline = FieldSpline(grid, u)
-    gr, gz = spline.gradient(r, z)
-    grad = np.maximum(np.hypot(gr, gz), 1e-12)  # |grad w| = |grad phi| on the membrane
-    normal_shift = values / grad * np.cos(m * theta)
-    scale = AMPLITUDE * float(np.max(r)) / max(float(np.max(np.abs(normal_shift))), 1e-300)
-    displacement = scale * normal_shift
-    return surface, displacement
+    return surface, mode_displacement(grid, u, surface, psi, m, AMPLITUDE)
 
 
 def stored_mode(branch, row: int) -> np.ndarray | None:

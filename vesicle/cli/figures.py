@@ -107,17 +107,43 @@ def plot_phase(paths, out_path, resolution, shapes):
 @click.option("--colour-by", "--color-by", "colour_by", type=click.Choice(["shape", "file"]),
               default="shape", show_default=True,
               help="Colour the curve by shape class, or in one colour.")
+@click.option("--view", default="branch", show_default=True,
+              help="branch: the branch and its shapes; 3d: one membrane in 3D (a labelled "
+                   "point revolved about the axis, or a 3D result FILE.vti / FILE.vtp).")
+@click.option("--label", type=int, default=None,
+              help="With --view 3d: the labelled point drawn (default: label 1).")
+@click.option("--mode", "mode", type=int, default=None, metavar="M",
+              help="With --view 3d: displace the point along its stored eigenmode of "
+                   "azimuthal sector M.")
+@click.option("--amplitude", type=float, default=None,
+              help="With --mode: the largest displacement as a fraction of the body's "
+                   "widest radius (default 0.08).")
 @global_options
 @handle_errors
-def plot_branch(file, out_path, shapes, colour_by):
+def plot_branch(file, out_path, shapes, colour_by, view, label, mode, amplitude):
     """Draw one branch: energy against beta with its shape sequence (Figs. 7-21),
-    density plots and 3D views of the surface of revolution (Fig. 5).
+    density plots and 3D views of the surface of revolution (Fig. 5). With --view 3d,
+    one membrane in 3D (FILE-3d.png): the point with --label, displaced along its stored
+    mode with --mode M, or a 3D result FILE.vti or FILE.vtp (python -m vesicle.cli.cartesian).
 
     \b
     Example:
       vesicle plot-branch runs/torus/torus.h5 --shapes 5
     """
+    from vesicle.errors import ConfigError
     from vesicle.plotting import plot_branch as draw
+    from vesicle.plotting import surface3d
 
-    for path in draw(file, out=out_path, shapes=shapes, colour_by=colour_by):
+    if surface3d.check_view(view) == "3d":
+        if amplitude is not None and mode is None:
+            raise ConfigError("--amplitude: goes with --mode")
+        options = {} if amplitude is None else {"amplitude": amplitude}
+        written = surface3d.plot_3d(file, out=out_path, label=label, m=mode, **options)
+    else:
+        given = [name for name, value in (("--label", label), ("--mode", mode),
+                                          ("--amplitude", amplitude)) if value is not None]
+        if given:
+            raise ConfigError(f"{given[0]}: goes with --view 3d")
+        written = draw(file, out=out_path, shapes=shapes, colour_by=colour_by)
+    for path in written:
         click.echo(str(path))

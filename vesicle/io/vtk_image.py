@@ -14,7 +14,8 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
-from vesicle.io.vtk import data_array
+from vesicle.errors import StorageError
+from vesicle.io.vtk import TYPES, data_array, decode
 from vesicle.models.cartesian.grid import CartesianGrid
 
 
@@ -69,3 +70,31 @@ def write_image(path: str | Path, grid: CartesianGrid, u: np.ndarray, unfold: bo
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(image_xml(grid, {"phi": u, **(extra or {})}, unfold, field_data))
     return path
+
+
+def read_image(path: str | Path) -> tuple[np.ndarray, list[float], float]:
+    """phi of a .vti written by ``write_image`` as a C-ordered (x, y, z) array, with its first
+    node's coordinates and the spacing; a file that is not such image data is a StorageError."""
+    import xml.etree.ElementTree as ET
+
+    path = Path(path)
+    try:
+        root = ET.parse(path).getroot()
+    except ET.ParseError as error:
+        raise StorageError(f"{path}: not VTK XML image data ({error})") from None
+    image = root.find("ImageData")
+    array = None if image is None else image.find("Piece/PointData/DataArray[@Name='phi']")
+    if root.get("type") != "ImageData" or array is None:
+        raise StorageError(f"{path}: not VTK image data with a point array 'phi'")
+    spacing = {float(v) for v in image.get("Spacing").split()}
+    if len(spacing) != 1:
+        raise StorageError(f"{path}: the spacing is not the same along every axis ({sorted(spacing)})")
+    bounds = [int(v) for v in image.get("WholeExtent").split()]
+    shape = tuple(hi - lo + 1 for lo, hi in zip(bounds[::2], bounds[1::2]))
+    dtypes = {name: dtype for dtype, name in TYPES.items()}
+    values = decode(array.text or "", dtypes[array.get("type")])
+    if values.size != np.prod(shape):
+        raise StorageError(f"{path}: {values.size} values for an image of {shape} points")
+    # x fastest on disk: the transpose back to (x, y, z)
+    field = np.ascontiguousarray(values.reshape(shape[::-1]).transpose(2, 1, 0), dtype=np.float64)
+    return field, [float(v) for v in image.get("Origin").split()], spacing.pop()

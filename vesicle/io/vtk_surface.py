@@ -86,24 +86,30 @@ def whole_body(grid: CartesianGrid, u: np.ndarray) -> tuple[np.ndarray, list[flo
 
 def membrane(grid: CartesianGrid, u: np.ndarray, level: float = 0.0) -> Surface:
     """The level set phi = ``level`` of the field ``u`` on ``grid``, as triangles."""
-    vtk, numpy_to_vtk, vtk_to_numpy = require_vtk()
     full, origin = whole_body(grid, u)
+    return contour(full, origin, grid.h, level)
+
+
+def contour(full: np.ndarray, origin, h: float, level: float = 0.0) -> Surface:
+    """The level set of a whole-body (x, y, z) array with first node ``origin`` and spacing ``h``
+    (a field read back from a .vti file, ``vtk_image.read_image``)."""
+    vtk, numpy_to_vtk, vtk_to_numpy = require_vtk()
     image = vtk.vtkImageData()
     image.SetDimensions(*full.shape)
     image.SetOrigin(*origin)
-    image.SetSpacing(grid.h, grid.h, grid.h)
+    image.SetSpacing(h, h, h)
     # VTK's points run x fastest: the C-ordered (x, y, z) array transposed
     scalars = numpy_to_vtk(np.ascontiguousarray(full.transpose(2, 1, 0)).ravel(), deep=True)
     scalars.SetName("phi")
     image.GetPointData().SetScalars(scalars)
-    contour = vtk.vtkFlyingEdges3D()
-    contour.SetInputData(image)
-    contour.SetValue(0, float(level))
-    contour.ComputeNormalsOff()
-    contour.ComputeGradientsOff()
-    contour.ComputeScalarsOff()
-    contour.Update()
-    output = contour.GetOutput()
+    edges = vtk.vtkFlyingEdges3D()
+    edges.SetInputData(image)
+    edges.SetValue(0, float(level))
+    edges.ComputeNormalsOff()
+    edges.ComputeGradientsOff()
+    edges.ComputeScalarsOff()
+    edges.Update()
+    output = edges.GetOutput()
     if output.GetNumberOfPoints() == 0:
         return Surface(np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64))
     points = vtk_to_numpy(output.GetPoints().GetData()).astype(np.float64)
