@@ -28,6 +28,7 @@ judged; an unresolved verdict is re-checked once at h * 2/3 only when that grid 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import logging
 import math
@@ -48,16 +49,19 @@ from doctable import markdown_table, run_header, write_block  # noqa: E402
 from vesicle.analysis import verdict_3d  # noqa: E402
 from vesicle.continuation.start import problem_for  # noqa: E402
 from vesicle.io.branch_reader import read_branch  # noqa: E402
+from vesicle.models.phasefield.sector_stability import TRUSTED_H_OVER_EPS  # noqa: E402
 
 DOC = ROOT / "docs" / "stability-3d.md"
 PATH_KINDS = ("start", "step", "end")
 AMPLITUDE = 0.08
 """Largest displacement of a drawn mode, as a fraction of the body's largest radius."""
-MAX_UNKNOWNS = 50_000
-"""The finest grid a verdict judged here is re-checked on (unknowns of the analysis, a
-mirror grid unfolded): the 100 x 100 scenes' 150 x 150 (mirrored: 150 x 301) are, the
-200 x 200 cherry's 300 x 300 (its relaxation took minutes on the loaded machine) is not:
-its unresolved verdicts stay unresolved."""
+MAX_UNKNOWNS = 120_000
+"""The finest (r, z) grid a verdict is re-checked on, in nodes (a mirror grid counted whole,
+as the analysis unfolds it): the 100 x 100 scenes' h * 2/3 (150 x 150; mirrored 150 x 301)
+and one more step towards the mesh the gauge asks for fit, the cherry's 300 x 300 too."""
+RECHECKS = 2
+"""Re-checks per verdict: at h * 2/3, then (if still unresolved) at the mesh ``suggest_h``
+expects to resolve it, at least another factor 2/3 finer."""
 
 
 # ----------------------------------------------------------------------- the verdicts
@@ -91,27 +95,103 @@ def point_problem(branch, row: int):
     return problem_for(branch.scene, branch.grid, z_centre, beta=float(branch.points["beta"][row]))
 
 
-def recheck_count(grid, max_unknowns: int) -> int:
-    """The re-checks a verdict on ``grid`` may make: the run's (one, at h * 2/3) when that
-    finer grid has at most ``max_unknowns`` unknowns, else none (reported unresolved)."""
-    (m, n), mirror = (grid.m, grid.n), grid.mirror
-    finer = math.ceil(m * 1.5) * math.ceil(n * 1.5) * (2 if mirror else 1)
-    return verdict_3d.RECHECK_REFINEMENTS if finer <= max_unknowns else 0
+def unknowns(grid, h: float) -> int:
+    """Nodes of the analysis on ``grid``'s box at mesh ``h`` (a mirror grid unfolded)."""
+    nodes = math.ceil(grid.r_max / h - 1e-9) * math.ceil(grid.z_length / h - 1e-9)
+    return nodes * (2 if grid.mirror else 1)
 
 
-def judge(branch, row: int, max_unknowns: int = MAX_UNKNOWNS
-          ) -> tuple[dict, np.ndarray | None, float]:
-    """The verdict's fields of one stored point, its mode (on the file's grid), seconds."""
+def settled(analysis, eps: float) -> bool:
+    """A verdict that needs no re-check: resolved (margin beyond twice the gauge, rigid modes
+    clean) on a grid the resolution study trusts (h/eps <= TRUSTED_H_OVER_EPS)."""
+    return analysis.resolved and analysis.h / eps <= TRUSTED_H_OVER_EPS + 1e-9
+
+
+def refined_state(problem, u, weight: float, h: float, solver, topology):
+    """((problem, state, area weight) relaxed on the same box at mesh ``h``, "") or (None, why
+    not): verdict_3d.resolve_sectors's refinement step, which re-checks only unresolved
+    verdicts; this one is also taken for a resolved verdict on an untrusted grid."""
+    from vesicle.analysis.regrid import regrid
+    from vesicle.geometry import shape_distance
+    from vesicle.models.phasefield.grid import unfold
+    from vesicle.models.phasefield.linear import Factorizer
+    from vesicle.models.phasefield.solver import relax
+    from vesicle.shapes.classify import classify
+
+    grid, start = regrid(problem, u, problem.eps, h)
+    sub = dataclasses.replace(problem, grid=grid)
+    result = relax(sub, start, solver, newton_first=True, lam_area=weight,
+                   factorizer=Factorizer(solver.linear_solver))
+    where = f"the {grid.m}x{grid.n} grid"
+    if not result.converged:
+        return None, f"no convergence on {where} ({result.reason})"
+    if classify(*unfold(grid, result.u)).topology != topology:
+        return None, f"the state changed its topology on {where}"
+    moved = shape_distance(grid.weights, problem.alpha, result.u, start)
+    if moved >= verdict_3d.MOVED_LIMIT:
+        return None, f"the state moved {moved:.3g} of the volume on {where}"
+    return (sub, result.u, result.area_multiplier), ""
+
+
+def level_record(analysis, grid, seconds: float) -> dict:
+    """One level of a re-checked verdict, as JSON: its grid, margin, gauge, verdict, cost
+    (seconds of the relaxation there and of the analysis)."""
+    return {"grid": [grid.m, grid.n], "h_over_eps": analysis.h / analysis.eps,
+            "margin": _finite(analysis.margin), "gauge": _finite(analysis.gauge),
+            "resolved": bool(analysis.resolved), "stable_3d": bool(analysis.stable_3d),
+            "unstable_sectors": [int(m) for m in analysis.unstable_sectors], "seconds": seconds}
+
+
+def judge(branch, row: int, max_unknowns: int = MAX_UNKNOWNS, rechecks: int = RECHECKS):
+    """(fields, mode, seconds, record) of one stored point: its sectors m = 0..m_max on the
+    file's grid, re-checked while not ``settled`` (at h * 2/3, then at the mesh the gauge asks
+    for, at most ``rechecks`` times and on at most ``max_unknowns`` nodes). The fields are the
+    finest level's (stable_3d NOT_RESOLVED when it is unresolved); the mode is that level's
+    unstable sector's softest eigenvector on the file's grid; ``record`` holds every level."""
+    from vesicle.models.phasefield.azimuthal import penalty_area_weight
+    from vesicle.models.phasefield.grid import unfold
+    from vesicle.models.phasefield.sector_stability import analyse_sectors
+    from vesicle.shapes.classify import classify
+
     started = time.perf_counter()
-    fields, mode = verdict_3d.point_verdict(point_problem(branch, row), branch.phi(row),
-                                             m_max=branch.scene.continuation.m_max,
-                                             solver=branch.scene.solver,
-                                             refinements=recheck_count(branch.grid,
-                                                                       max_unknowns))
-    return fields, mode, time.perf_counter() - started
+    problem, u = point_problem(branch, row), branch.phi(row)
+    eps, solver = problem.eps, branch.scene.solver
+    options = dict(m_max=branch.scene.continuation.m_max, count=verdict_3d.POINT_COUNT, warn=False)
+    weight = penalty_area_weight(problem, u)
+    levels = [analyse_sectors(problem, u, weight, **options)]
+    records = [level_record(levels[0], problem.grid, time.perf_counter() - started)]
+    topology = classify(*unfold(problem.grid, u)).topology
+    current, state, reason, grids = problem, u, "", [problem.grid]
+    while not settled(levels[-1], eps) and len(levels) <= rechecks:
+        h = current.grid.h * 2.0 / 3.0
+        if len(levels) > 1:
+            h = min(h, verdict_3d.suggest_h(levels))
+        if unknowns(current.grid, h) > max_unknowns:
+            reason = (f"the re-check at h/eps = {h / eps:.3g} needs {unknowns(current.grid, h)} "
+                      f"nodes (--max-unknowns {max_unknowns})")
+            break
+        clock = time.perf_counter()
+        refined, reason = refined_state(current, state, weight, h, solver, topology)
+        if refined is None:
+            break
+        current, state, weight = refined
+        levels.append(analyse_sectors(current, state, weight, **options))
+        grids.append(current.grid)
+        records.append(level_record(levels[-1], current.grid, time.perf_counter() - clock))
+    finest = levels[-1]
+    fields = verdict_3d.point_fields(verdict_3d.ResolvedVerdict(tuple(levels), tuple(grids),
+                                                                state, None, reason))
+    if fields["stable_3d"] == verdict_3d.NOT_RESOLVED:
+        logging.warning("%s, point %d: unresolved at h/eps = %.3g (%s)", branch.name, row,
+                        finest.h / eps, reason or "re-checks used up")
+    m = fields["unstable_sector"]
+    psi = levels[0].sector(m).softest if m >= 0 else None
+    mode = None if psi is None else verdict_3d.folded(problem.grid, psi)
+    return fields, mode, time.perf_counter() - started, {"levels": records, "reason": reason}
 
 
-def point_entry(branch, row: int, fields: dict, source: str, seconds=None) -> dict:
+def point_entry(branch, row: int, fields: dict, source: str, seconds=None,
+                record: dict | None = None) -> dict:
     pts = branch.points
     return {"row": row, "kind": str(pts["kind"][row]), "type": str(pts["type"][row]),
             "leg": int(pts["leg"][row]), "branch": int(pts["branch"][row]),
@@ -119,6 +199,7 @@ def point_entry(branch, row: int, fields: dict, source: str, seconds=None) -> di
             "reduced_energy": float(pts["reduced_energy"][row]),
             "reduced_volume": float(pts["reduced_volume"][row]),
             "stable": int(pts["stable"][row]), "source": source, "seconds": seconds,
+            **(record or {"levels": [], "reason": ""}),
             **{k: (_finite(v) if k == "gauge_3d" else int(v)) for k, v in fields.items()
                if k != "mode_3d"}}
 
@@ -130,28 +211,30 @@ def _finite(value) -> float | None:
 
 
 def analyse_file(path: str, sample: int, pictures: str | None, vtk: str | None,
-                 max_unknowns: int = MAX_UNKNOWNS) -> dict:
+                 max_unknowns: int = MAX_UNKNOWNS, rechecks: int = RECHECKS) -> dict:
     """Every judged point of one branch file, and the picture of one unstable mode."""
     logging.basicConfig(level=logging.WARNING)
     started = time.perf_counter()
     branch = read_branch(path)
     pts = branch.points
-    entries = []
+    entries, modes = [], {}
     for row in np.flatnonzero(np.asarray(pts["stable_3d"]) != -1):
         fields = {k: pts[k][row] for k in ("stable_3d", "unstable_sector", "morse_3d",
                                            "gauge_3d")}
         entries.append(point_entry(branch, int(row), fields, "run"))
     for row in sample_rows(branch, sample):
-        fields, _, seconds = judge(branch, row, max_unknowns)
-        entries.append(point_entry(branch, row, fields, "script", seconds))
+        fields, modes[row], seconds, record = judge(branch, row, max_unknowns, rechecks)
+        entries.append(point_entry(branch, row, fields, "script", seconds, record))
+        logging.warning("%s, point %d: stable_3d %d after %d re-checks, %.0f s", branch.name, row,
+                        fields["stable_3d"], len(record["levels"]) - 1, seconds)
     entries.sort(key=lambda e: e["row"])
     drawn = None
     if pictures or vtk:
-        drawn = draw_one(branch, entries, pictures, vtk, max_unknowns)
+        drawn = draw_one(branch, entries, pictures, vtk, modes)
     return {"file": str(path), "name": branch.name, "grid": [branch.grid.m, branch.grid.n],
             "h_over_eps": branch.grid.h / branch.scene.model.eps,
             "mirror": bool(branch.grid.mirror), "points": entries, "drawn": drawn,
-            "count": len(branch), "rechecks": recheck_count(branch.grid, max_unknowns),
+            "count": len(branch), "max_unknowns": max_unknowns, "max_rechecks": rechecks,
             "seconds": time.perf_counter() - started}
 
 
@@ -188,14 +271,14 @@ def stored_mode(branch, row: int) -> np.ndarray | None:
 
 
 def draw_one(branch, entries, pictures: str | None, vtk: str | None,
-             max_unknowns: int = MAX_UNKNOWNS) -> dict | None:
+             modes: dict | None = None) -> dict | None:
     chosen = mode_choice(entries)
     if chosen is None:
         return None
     row, m = chosen["row"], chosen["unstable_sector"]
     psi = stored_mode(branch, row)
-    if psi is None:  # natural runs store no modes: judge the point again
-        _, psi, _ = judge(branch, row, max_unknowns)
+    if psi is None:  # natural runs store no modes: the one judged here
+        psi = (modes or {}).get(row)
     if psi is None:
         return None
     surface, shift = deformed_surface(branch, row, psi, m)
@@ -272,15 +355,27 @@ def runs(entries):
     return groups
 
 
-def verdict_text(stable: int, stable_3d: int, sector: int, rechecks: int = 1) -> str:
+def verdict_text(stable: int, stable_3d: int, sector: int) -> str:
     if stable_3d == 1:
         return "**stable in 3D**"
     if stable_3d == -2:
-        return "unresolved" + (" (re-checked once)" if rechecks else " (not re-checked)")
+        return "unresolved"
     if sector == 0:
         return "unstable (m = 0" + (", z-odd: the mirror hid it)" if stable == 1 else ")")
     only = "stable only among axisymmetric shapes; " if stable in (1, -1) else ""
     return f"{only}unstable through m = {sector}"
+
+
+def rechecks_of(point: dict) -> int:
+    return max(len(point.get("levels") or []) - 1, 0)
+
+
+def checked_at(points) -> str:
+    """The h/eps of the finest level of ``points``' verdicts ("-": read from the run)."""
+    values = sorted({round(p["levels"][-1]["h_over_eps"], 2) for p in points if p.get("levels")})
+    if not values:
+        return "-"
+    return f"{values[0]:.2f}" if len(values) == 1 else f"{values[0]:.2f} to {values[-1]:.2f}"
 
 
 def doc_table(files) -> str:
@@ -296,13 +391,13 @@ def doc_table(files) -> str:
             gauges = [p["gauge_3d"] for p in pts if p["gauge_3d"] is not None]
             rows.append([f["name"], e["leg"] + 1, e["branch"], beta, len(pts), labels or "",
                          e["shape"], stable, verdict_text(e["stable"], e["stable_3d"],
-                                                          e["unstable_sector"],
-                                                          f.get("rechecks",
-                                                                _default_rechecks(f))),
+                                                          e["unstable_sector"]),
+                         max(rechecks_of(p) for p in pts), checked_at(pts),
                          max(p["morse_3d"] for p in pts),
                          f"{max(gauges):.3g}" if gauges else "-"])
     return markdown_table(["scene", "leg", "branch", "beta", "points", "labels", "shape",
-                           "stable (m = 0)", "3D", "morse_3d (max)", "gauge (max)"], rows)
+                           "stable (m = 0)", "3D", "re-checks", "checked at h/eps",
+                           "morse_3d (max)", "gauge (max)"], rows)
 
 
 def summary_table(files) -> str:
@@ -314,29 +409,39 @@ def summary_table(files) -> str:
         only = sum(p["stable_3d"] == 0 and p["unstable_sector"] >= 1 and p["stable"] != 0
                    for p in pts)
         grid = f"{f['grid'][0]} x {f['grid'][1]}" + (" (mirror)" if f["mirror"] else "")
-        rows.append([f["name"], grid, f"{f['h_over_eps']:.2f}", f.get("rechecks", _default_rechecks(f)),
-                     len(pts), counts[1], counts[0], only,
-                     ", ".join(map(str, sectors)) or "-", counts[-2]])
-    return markdown_table(["scene", "grid", "h/eps", "re-checks", "points judged",
-                           "stable in 3D", "unstable", "of which stable among axisymmetric "
-                           "shapes", "sectors", "unresolved"], rows)
+        rows.append([f["name"], grid, f"{f['h_over_eps']:.2f}",
+                     sum(rechecks_of(p) for p in pts), checked_at(pts), len(pts), counts[1],
+                     counts[0], only, ", ".join(map(str, sectors)) or "-", counts[-2]])
+    return markdown_table(["scene", "grid", "h/eps", "re-checks", "checked at h/eps",
+                           "points judged", "stable in 3D", "unstable", "of which stable "
+                           "among axisymmetric shapes", "sectors", "unresolved"], rows)
 
 
-def _default_rechecks(result: dict) -> int:
-    """A result written before the file recorded its re-checks: made with the default."""
-    grid = argparse.Namespace(m=result["grid"][0], n=result["grid"][1], mirror=result["mirror"])
-    return recheck_count(grid, MAX_UNKNOWNS)
+def unresolved_text(files) -> str:
+    """Why each verdict left unresolved is: the finest grid tried and what stopped there."""
+    lines = [f"* {f['name']}, point {p['row']} (beta = {p['beta']:.4g}): unresolved at h/eps = "
+             f"{p['levels'][-1]['h_over_eps']:.2f}, margin {p['levels'][-1]['margin']:.3g}, "
+             f"gauge {p['levels'][-1]['gauge'] if p['levels'][-1]['gauge'] is not None else float('nan'):.3g}; "
+             f"{p.get('reason') or 're-checks used up'}"
+             for f in files for p in f["points"] if p["stable_3d"] == -2 and p.get("levels")]
+    return "\n".join(lines)
 
 
 def timing_text(files, workers: int) -> str:
-    """The wall time of this script and of the verdicts it made itself (the run's are in
-    the branch files' logs)."""
-    judged = [p["seconds"] for f in files for p in f["points"] if p["seconds"] is not None]
+    """The wall time of this script and the cost of a verdict judged here: the analysis on
+    the file's grid, and each re-check (a relaxation on the finer grid and its analysis)."""
+    judged = [p for f in files for p in f["points"] if p["seconds"] is not None]
     total = sum(f["seconds"] for f in files)
-    per = f", {sum(judged) / len(judged):.1f} s per verdict" if judged else ""
-    return (f"Wall time {total:.0f} s summed over the files ({workers} worker"
-            f"{'s' if workers > 1 else ''}): {len(judged)} verdicts judged here{per}, "
-            f"the rest read from the files, and the modes drawn.")
+    text = (f"Wall time {total:.0f} s summed over the files ({workers} worker"
+            f"{'s' if workers > 1 else ''}): {len(judged)} verdicts judged here")
+    if judged:
+        first = [p["levels"][0]["seconds"] for p in judged if p.get("levels")]
+        again = [lv["seconds"] for p in judged for lv in (p.get("levels") or [])[1:]]
+        text += (f", {sum(p['seconds'] for p in judged) / len(judged):.1f} s per verdict"
+                 + (f" (the file's grid {sum(first) / len(first):.1f} s" if first else "")
+                 + (f", {len(again)} re-checks of {sum(again) / len(again):.1f} s each "
+                    f"(at most {max(again):.0f} s))" if again else ")"))
+    return text + ", the modes drawn."
 
 
 def pictures_text(files) -> str:
@@ -362,8 +467,13 @@ def main(argv=None) -> int:
     parser.add_argument("--doc", action="store_true", help="rewrite the block in "
                         "docs/stability-3d.md")
     parser.add_argument("--max-unknowns", type=int, default=MAX_UNKNOWNS,
-                        help="re-check an unresolved verdict at h * 2/3 only when that grid "
-                             f"has at most this many unknowns (default {MAX_UNKNOWNS})")
+                        help="re-check a verdict only on grids of at most this many nodes "
+                             f"(a mirror grid unfolded; default {MAX_UNKNOWNS})")
+    parser.add_argument("--rechecks", type=int, default=RECHECKS,
+                        help=f"re-checks per verdict at most (default {RECHECKS})")
+    parser.add_argument("--only", action="append", default=[], metavar="NAME",
+                        help="judge only these files (FOLDER/NAME.h5; repeatable); with "
+                             "--reuse the others are taken from the earlier JSON")
     parser.add_argument("--reuse", type=Path, help="an earlier --out JSON: files it judged "
                         "(same path, same number of points) are taken from it")
     parser.add_argument("--quick", action="store_true", help="one sampled point per path")
@@ -373,6 +483,9 @@ def main(argv=None) -> int:
     command = "python benchmarks/paper_3d.py " + " ".join(str(a) for a in given)
     load_start = os.getloadavg()
     files = sorted(str(p) for p in args.folder.glob("*.h5"))
+    missing = [name for name in args.only if str(args.folder / f"{name}.h5") not in files]
+    if missing:
+        raise SystemExit(f"--only: no {', '.join(missing)} in {args.folder}")
     busy = [f for f in files if Path(f + ".lock").exists()]  # a run is still writing it
     if busy:
         logging.warning("skipped, still being written (a .lock beside it): %s", ", ".join(busy))
@@ -381,8 +494,11 @@ def main(argv=None) -> int:
         raise SystemExit(f"{args.folder}: no branch files")
     sample = 1 if args.quick else args.sample
     done = reusable(args.reuse, files) if args.reuse else {}
-    jobs = [(f, sample, args.pictures, args.vtk, args.max_unknowns) for f in files
-            if f not in done]
+    chosen = [str(args.folder / f"{name}.h5") for name in args.only] or files
+    if args.only:  # judged again, whatever --reuse holds for them
+        done = {f: r for f, r in done.items() if f not in chosen}
+    jobs = [(f, sample, args.pictures, args.vtk, args.max_unknowns, args.rechecks)
+            for f in chosen if f not in done]
     if args.workers > 1:
         with ProcessPoolExecutor(args.workers) as pool:
             fresh = list(pool.map(analyse_file, *zip(*jobs))) if jobs else []
@@ -392,6 +508,9 @@ def main(argv=None) -> int:
     report = {"command": command, "files": results, "load": [load_start, os.getloadavg()]}
     summary, table = summary_table(results), doc_table(results)
     summary += "\n\n" + timing_text(results, args.workers)
+    unresolved = unresolved_text(results)
+    if unresolved:
+        summary += "\n\nLeft unresolved:\n\n" + unresolved
     print(summary + "\n\n" + table)
     if args.out:
         args.out.parent.mkdir(parents=True, exist_ok=True)

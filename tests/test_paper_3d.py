@@ -121,3 +121,41 @@ def test_reuse_takes_an_unchanged_file_from_the_earlier_json(paper_3d, folder, t
     assert paper_3d.main([str(folder), "--sample", "0", "--reuse", str(out),
                           "--out", str(again)]) == 0
     assert json.loads(again.read_text())["files"] == first
+
+
+@pytest.fixture(scope="module")
+def coarse_branch(tmp_path_factory):
+    """A real two-point branch file of a near-sphere at h/eps = 0.67 (an untrusted grid),
+    written by ``vesicle continue`` through click's runner in about 2 s."""
+    import yaml
+    from click.testing import CliRunner
+
+    from vesicle.cli import main as vesicle
+    from vesicle.io.branch_reader import read_branch
+
+    folder = tmp_path_factory.mktemp("coarse")
+    scene = {"name": "tiny", "domain": {"r_max": 1.6, "z_length": 1.6}, "grid": {"m": 24, "n": 24},
+             "model": {"eps": 0.1, "beta": 5.9}, "seed": {"shape": "spheroid"},
+             "continuation": {"legs": [{"to": 5.95}], "step": 0.05, "stability": "none"}}
+    (folder / "tiny.yaml").write_text(yaml.safe_dump(scene))
+    result = CliRunner().invoke(vesicle, ["continue", "--config", str(folder / "tiny.yaml"),
+                                          "--out", str(folder), "-q"])
+    assert result.exit_code == 0, result.output
+    return read_branch(folder / "tiny.h5")
+
+
+def test_a_verdict_on_an_untrusted_grid_is_re_checked_until_settled(paper_3d, coarse_branch):
+    """h/eps = 0.67 is above TRUSTED_H_OVER_EPS: the verdict is re-checked at h * 2/3 (0.44)
+    whether or not it was resolved there, and the finest level decides."""
+    fields, _, _, record = paper_3d.judge(coarse_branch, 0)
+    levels = record["levels"]
+    ratios = [level["h_over_eps"] for level in levels]
+    assert len(levels) >= 2 and ratios[1] == pytest.approx(ratios[0] * 2 / 3, rel=1e-6)
+    assert ratios[0] > paper_3d.TRUSTED_H_OVER_EPS >= ratios[-1] - 1e-9
+    assert levels[-1]["resolved"] and fields["stable_3d"] == 1, record  # a near-sphere
+
+
+def test_a_re_check_beyond_the_node_budget_is_not_made_and_says_so(paper_3d, coarse_branch):
+    fields, _, _, record = paper_3d.judge(coarse_branch, 0, max_unknowns=100)
+    assert len(record["levels"]) == 1 and "--max-unknowns 100" in record["reason"]
+    assert fields["stable_3d"] in (1, 0, -2)
