@@ -169,3 +169,29 @@ def test_a_state_that_breaks_the_mirror_is_refused_naming_the_key():
     with pytest.raises(ConfigError, match="bridge.z_symmetry: the state is not symmetric"):
         embed(solved.problem, u, z_symmetry="mirror")
     assert embed(solved.problem, u).model.grid.symmetry[2] == "periodic"
+
+
+def test_a_cropped_box_holds_the_body_and_its_margin(axisymmetric, embedded):
+    """bridge margin: the box is the body's extent plus the margin, within the domain (a margin
+    wider than the domain gives the whole box back); the nodes beyond that part are walls."""
+    from vesicle.models.phasefield.domain import body_extent
+
+    fine = axisymmetric[-1]
+    whole, _ = embedded
+    eps = fine.problem.eps
+    wide = embed(fine.problem, fine.u, h=H_3D, margin=10.0)
+    assert wide.model.grid.shape == whole.model.grid.shape
+    assert np.array_equal(wide.model.free, whole.model.free)
+    # the body's extent (phi > -0.999) already holds its tanh tail: here the domain is
+    # 2 eps wider than that, so a margin of eps / 2 crops it
+    cropped = embed(fine.problem, fine.u, h=H_3D, margin=eps / 2)
+    assert np.prod(cropped.model.grid.shape) < 0.9 * np.prod(whole.model.grid.shape)
+    r_top, _, z_top = body_extent(fine.problem.grid, fine.u)
+    x, y, z = cropped.model.grid.coordinates()
+    free = np.broadcast_to(cropped.model.free > 0.0, cropped.model.grid.shape)
+    rho = np.broadcast_to(np.hypot(x, y), free.shape)[free]
+    height = np.broadcast_to(np.abs(z + cropped.z_centre), free.shape)[free]
+    assert rho.max() <= r_top + eps / 2 + 1e-9 and height.max() <= z_top + eps / 2 + 1e-9
+    assert rho.max() > r_top + eps / 2 - H_3D  # and no tighter than asked
+    with pytest.raises(ConfigError, match="bridge.margin"):
+        embed(fine.problem, fine.u, h=H_3D, margin=0.0)

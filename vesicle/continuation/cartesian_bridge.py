@@ -102,9 +102,32 @@ def _symmetric_about(grid2d, u: np.ndarray, z_centre: float) -> float:
     return float(np.max(np.abs(spline(r, z_centre + t) - spline(r, z_centre - t[::-1])[:, ::-1])))
 
 
+def cropped_domain(grid2d, u: np.ndarray, margin: float | None) -> tuple[float, float, float]:
+    """(rho_max, z_low, z_high) of the part of the axisymmetric domain the box holds: all of it
+    (a mirrored grid reflected about its plane), or with ``margin`` the body's extent (phi above
+    domain.BODY_LEVEL) grown by ``margin`` on every side, within the domain."""
+    low = 2 * grid2d.z[0] - grid2d.z[-1] if grid2d.mirror else float(grid2d.z[0])
+    whole = (float(grid2d.r_max), float(low), float(grid2d.z[-1]))
+    if margin is None:
+        return whole
+    if not margin > 0.0:
+        raise ConfigError(f"bridge.margin must be positive, got {margin!r}")
+    from vesicle.models.phasefield.domain import body_extent
+
+    extent = body_extent(grid2d, u)
+    if extent is None:
+        return whole
+    r_top, z_low, z_high = extent
+    if grid2d.mirror:  # the body's reflection too
+        z_low = 2 * grid2d.z[0] - z_high
+    return (min(whole[0], r_top + margin), max(whole[1], z_low - margin), min(whole[2], z_high + margin))
+
+
 def box_for(grid2d, u: np.ndarray, *, h: float | None = None, m: int | None = None,
-            z_symmetry: str = "auto", workers: int = 1) -> tuple[CartesianGrid, float]:
-    """The Cartesian grid that holds the axisymmetric state, and the z it is centred on."""
+            z_symmetry: str = "auto", workers: int = 1,
+            margin: float | None = None) -> tuple[CartesianGrid, float]:
+    """The Cartesian grid that holds the axisymmetric state, and the z it is centred on: the
+    whole axisymmetric domain, or with ``margin`` the body plus ``margin`` (``cropped_domain``)."""
     if z_symmetry not in Z_SYMMETRIES:
         raise ConfigError(f"bridge.z_symmetry must be one of {Z_SYMMETRIES}, got {z_symmetry!r}")
     h = grid2d.h if h is None else h
@@ -116,16 +139,17 @@ def box_for(grid2d, u: np.ndarray, *, h: float | None = None, m: int | None = No
         raise ConfigError(f"bridge.z_symmetry: the state is not symmetric about its centroid z = {centre:.4g} "
                           f"(max |phi(zc + t) - phi(zc - t)| = {asymmetry:.2g}); use periodic")
     mirror_z = z_symmetry == "mirror" or (z_symmetry == "auto" and asymmetry <= SYMMETRY_TOLERANCE)
-    margin = WALLS * h
-    n_r = int(math.ceil((grid2d.r_max + margin) / h))
+    walls = WALLS * h
+    rho_max, z_low, z_high = cropped_domain(grid2d, u, margin)
+    n_r = int(math.ceil((rho_max + walls) / h))
     odd = m is not None and m % 2 == 1
     n_x = 2 * n_r if odd else n_r
     if mirror_z:
-        half = grid2d.z_length if grid2d.mirror else min(centre - grid2d.z[0], grid2d.z[-1] - centre)
-        n_z = int(math.ceil((half + margin) / h))
+        half = min(centre - z_low, z_high - centre)
+        n_z = int(math.ceil((half + walls) / h))
     else:
-        centre = float(grid2d.z[0] + 0.5 * grid2d.z_length)
-        n_z = 2 * int(math.ceil((0.5 * grid2d.z_length + margin) / h))
+        centre = 0.5 * (z_low + z_high)
+        n_z = 2 * int(math.ceil((0.5 * (z_high - z_low) + walls) / h))
     symmetry = ("periodic" if odd else "mirror", "mirror", "mirror" if mirror_z else "periodic")
     grid = CartesianGrid((n_x, n_r, n_z), h, symmetry, workers=workers)
     grid.check_memory()
@@ -139,44 +163,48 @@ def azimuthal_field(grid: CartesianGrid, m: int) -> np.ndarray:
     return np.broadcast_to(np.cos(m * angle), grid.shape)
 
 
-def domain_region(grid2d, grid: CartesianGrid, z_centre: float) -> np.ndarray:
+def domain_region(grid2d, grid: CartesianGrid, z_centre: float,
+                  domain: tuple[float, float, float] | None = None) -> np.ndarray:
     """The Cartesian nodes inside the axisymmetric domain (rho <= r_max, z within its nodes'
-    range, reflected for a mirrored grid): the unknowns; outside, the axisymmetric model's
-    ghosts hold phi = -1 and so do the Cartesian model's walls."""
+    range, reflected for a mirrored grid), or inside its part ``domain`` (``cropped_domain``):
+    the unknowns; outside, the axisymmetric model's ghosts hold phi = -1 and so do the
+    Cartesian model's walls."""
     x, y, z = grid.coordinates()
     zz = z + z_centre
-    low = 2 * grid2d.z[0] - grid2d.z[-1] if grid2d.mirror else grid2d.z[0]
+    rho_max, low, high = domain or cropped_domain(grid2d, None, None)
     tolerance = 1e-9 * grid2d.h
-    inside = (x**2 + y**2 <= (grid2d.r_max + tolerance) ** 2) & (zz >= low - tolerance) & \
-        (zz <= grid2d.z[-1] + tolerance)
+    inside = (x**2 + y**2 <= (rho_max + tolerance) ** 2) & (zz >= low - tolerance) & (zz <= high + tolerance)
     return np.broadcast_to(inside, grid.shape)
 
 
-def model_for(problem, grid: CartesianGrid, z_centre: float) -> CartesianModel:
-    """The Cartesian model with the axisymmetric problem's parameters and domain."""
+def model_for(problem, grid: CartesianGrid, z_centre: float,
+              domain: tuple[float, float, float] | None = None) -> CartesianModel:
+    """The Cartesian model with the axisymmetric problem's parameters and domain (or its part)."""
     return CartesianModel(grid, eps=problem.eps, alpha=problem.alpha, beta=problem.beta, kappa=problem.kappa,
                           m_volume=problem.m_volume, m_area=problem.m_area, c0=float(getattr(problem, "c0", 0.0)),
-                          region=domain_region(problem.grid, grid, z_centre))
+                          region=domain_region(problem.grid, grid, z_centre, domain))
 
 
 def embed(problem, u: np.ndarray, *, mode: np.ndarray | None = None, m: int | None = None,
-          amplitude: float = 0.0, h: float | None = None, z_symmetry: str = "auto", workers: int = 1) -> Embedded:
+          amplitude: float = 0.0, h: float | None = None, z_symmetry: str = "auto", workers: int = 1,
+          margin: float | None = None) -> Embedded:
     """The axisymmetric state ``u`` of ``problem`` (a phase-field Problem) on a Cartesian grid,
     plus ``amplitude`` times ``mode(r, z) cos(m theta)`` (``mode`` unit in its sector's metric:
-    the amplitude is then the perturbation's L2 norm over the body)."""
+    the amplitude is then the perturbation's L2 norm over the body). With ``margin`` the box
+    holds the body and that much space around it, not the whole axisymmetric domain."""
     grid2d = problem.grid
     u = np.asarray(u, dtype=np.float64).reshape(grid2d.shape)
     if (mode is None) != (m is None):
         raise ConfigError("bridge.mode: a mode needs its sector m and an m needs its mode")
     if m is not None and (int(m) != m or m < 0):
         raise ConfigError(f"bridge.mode: the sector m must be an integer >= 0, got {m!r}")
-    grid, centre = box_for(grid2d, u, h=h, m=m, z_symmetry=z_symmetry, workers=workers)
+    grid, centre = box_for(grid2d, u, h=h, m=m, z_symmetry=z_symmetry, workers=workers, margin=margin)
     field = sample(grid2d, u, grid, centre)
     if mode is not None:
         push = sample(grid2d, np.asarray(mode).reshape(grid2d.shape), grid, centre, fill=0.0,
                       parity=-1 if m % 2 else 1)
         field = field + amplitude * push * azimuthal_field(grid, m)
-    model = model_for(problem, grid, centre)
+    model = model_for(problem, grid, centre, cropped_domain(grid2d, u, margin))
     return Embedded(model, model.clamped(field.ravel()), centre, m, amplitude)
 
 
