@@ -190,6 +190,84 @@ def judge(branch, row: int, max_unknowns: int = MAX_UNKNOWNS, rechecks: int = RE
     return fields, mode, time.perf_counter() - started, {"levels": records, "reason": reason}
 
 
+# ------------------------------------------------------------------ the 3D model's check
+MAX_3D_NODES = 700_000
+"""The largest Cartesian box a 3D check is run on (the m = 1 torus benchmark's 254 000 nodes
+relaxed in 19 s; its spectrum took about a minute)."""
+MARGIN_EPS = 2.0
+"""Space kept around the body in the 3D box, in eps, beyond its extent (phi > -0.999)."""
+H_3D_OVER_EPS = 0.6
+"""The 3D check's mesh: the file's, or this times eps where that is coarser (the m = 1 torus
+check ran at h/eps = 0.55; the cherry's h/eps = 0.5 would put a million nodes in its box)."""
+CHECK_3D_COUNT = 3
+"""Non-rigid eigenpairs of the 3D check: the verdict needs the lowest; two more show the gap."""
+
+
+def check_3d(branch, row: int, max_nodes: int = MAX_3D_NODES, budget: float = 300.0) -> dict:
+    """The point's 3D verdict from the Cartesian model: the state embedded (cartesian_bridge,
+    the box cropped to the body plus MARGIN_EPS eps, x periodic so that every sector's
+    cos(m theta) fits, z periodic when that box fits ``max_nodes`` too, else mirrored: z-odd
+    perturbations are then left out), relaxed there by Newton-Krylov (the rigid motions left
+    out), and its lowest non-rigid eigenvalues by LOBPCG. Stable when the lowest exceeds
+    GAUGE_SAFETY times the largest rigid Rayleigh quotient (the 3D gauge), unstable when it
+    lies that far below zero, else unresolved (-2), as the sector analysis judges."""
+    from vesicle.continuation.cartesian_bridge import box_for, embed
+    from vesicle.continuation.cartesian_bridge import point_problem as problem_of
+    from vesicle.models.cartesian.relax import RelaxSettings, newton_krylov
+    from vesicle.models.cartesian.stability import StabilitySettings, spectrum
+    from vesicle.models.phasefield.sector_stability import GAUGE_SAFETY
+
+    started = time.perf_counter()
+    problem, u = problem_of(branch, row), branch.phi(row)
+    margin, h = MARGIN_EPS * problem.eps, max(problem.grid.h, H_3D_OVER_EPS * problem.eps)
+    for z_symmetry in ("periodic", "auto"):
+        grid, _ = box_for(problem.grid, u, h=h, m=1, margin=margin, z_symmetry=z_symmetry)
+        nodes = int(np.prod(grid.shape))
+        if nodes <= max_nodes:
+            break
+    out = {"shape": list(grid.shape), "symmetry": list(grid.symmetry), "nodes": nodes,
+           "h_over_eps": grid.h / problem.eps}
+    if nodes > max_nodes:
+        return {**out, "stable_3d": verdict_3d.NOT_COMPUTED,
+                "reason": f"{nodes} nodes (--max-3d-nodes {max_nodes})"}
+    placed = embed(problem, u, mode=np.zeros(problem.grid.shape), m=1, h=h, margin=margin,
+                   z_symmetry=z_symmetry)
+    model = placed.model
+    settings = RelaxSettings(tolerance=1e-5, max_iterations=100, krylov_maxiter=600,
+                             max_seconds=budget, deflation=24, ritz=8)
+    relaxed = newton_krylov(model, placed.x, settings)
+    clock = time.perf_counter()
+    found = spectrum(model, relaxed.x, StabilitySettings(count=CHECK_3D_COUNT, max_iterations=300))
+    free = [float(v) for v in found.free_values]
+    gauge = max((abs(v) for v in found.rigid_rayleigh.values()), default=0.0)
+    lowest = free[0] if free else math.nan
+    resolved = relaxed.converged and abs(lowest) > GAUGE_SAFETY * gauge
+    out.update(w_3d=float(model.parts(relaxed.x).bending), w_2d=float(problem.parts(u).bending),
+               converged=bool(relaxed.converged), iterations=relaxed.iterations,
+               relax_seconds=relaxed.seconds, spectrum_seconds=time.perf_counter() - clock,
+               spectrum_converged=bool(found.converged), lowest=free, morse=found.morse_index(),
+               rigid={k: float(v) for k, v in found.rigid_rayleigh.items()}, gauge=gauge,
+               stable_3d=(int(lowest > 0.0) if resolved else verdict_3d.NOT_RESOLVED),
+               reason="" if relaxed.converged else "the 3D relaxation did not converge",
+               seconds=time.perf_counter() - started)
+    logging.warning("%s, point %d in 3D (%s, %d nodes): lowest %s, gauge %.3g, %.0f s",
+                    branch.name, row, "x".join(map(str, grid.shape)), nodes,
+                    ", ".join(f"{v:.4g}" for v in free), gauge, out["seconds"])
+    return out
+
+
+def wants_3d(entry: dict, which: str) -> bool:
+    """Whether a judged point gets the 3D check: ``which`` is none, unresolved (the verdicts
+    2D left unresolved), candidates (those and the ones unstable through m >= 1) or all."""
+    if which == "all":
+        return True
+    unresolved = entry["stable_3d"] == verdict_3d.NOT_RESOLVED
+    if which == "unresolved":
+        return unresolved
+    return which == "candidates" and (unresolved or (entry["stable_3d"] == 0
+                                                     and entry["unstable_sector"] >= 1))
+
+
 def point_entry(branch, row: int, fields: dict, source: str, seconds=None,
                 record: dict | None = None) -> dict:
     pts = branch.points
@@ -211,7 +289,8 @@ def _finite(value) -> float | None:
 
 
 def analyse_file(path: str, sample: int, pictures: str | None, vtk: str | None,
-                 max_unknowns: int = MAX_UNKNOWNS, rechecks: int = RECHECKS) -> dict:
+                 max_unknowns: int = MAX_UNKNOWNS, rechecks: int = RECHECKS,
+                 which_3d: str = "none", max_3d_nodes: int = MAX_3D_NODES) -> dict:
     """Every judged point of one branch file, and the picture of one unstable mode."""
     logging.basicConfig(level=logging.WARNING)
     started = time.perf_counter()
@@ -228,6 +307,9 @@ def analyse_file(path: str, sample: int, pictures: str | None, vtk: str | None,
         logging.warning("%s, point %d: stable_3d %d after %d re-checks, %.0f s", branch.name, row,
                         fields["stable_3d"], len(record["levels"]) - 1, seconds)
     entries.sort(key=lambda e: e["row"])
+    for entry in entries:
+        if wants_3d(entry, which_3d):
+            entry["check_3d"] = check_3d(branch, entry["row"], max_3d_nodes)
     drawn = None
     if pictures or vtk:
         drawn = draw_one(branch, entries, pictures, vtk, modes)
@@ -366,6 +448,26 @@ def verdict_text(stable: int, stable_3d: int, sector: int) -> str:
     return f"{only}unstable through m = {sector}"
 
 
+def model_3d_text(points) -> str:
+    """The 3D model's verdicts of ``points`` (those checked): stable / unstable (its Morse
+    index) / unresolved, the lowest eigenvalue and the gauge, the box and its cost."""
+    texts = []
+    for p in points:
+        c = p.get("check_3d")
+        if not c:
+            continue
+        if c["stable_3d"] == verdict_3d.NOT_COMPUTED:
+            texts.append(f"not run ({c['reason']})")
+            continue
+        word = {1: "stable", 0: f"unstable (index {c['morse']})",
+                -2: "unresolved"}[c["stable_3d"]]
+        lowest = c["lowest"][0] if c["lowest"] else float("nan")
+        texts.append(f"{word}: lowest {lowest:.3g}, gauge {c['gauge']:.2g} "
+                     f"({'x'.join(map(str, c['shape']))}, {c['seconds']:.0f} s"
+                     + ("" if c["converged"] else ", not converged") + ")")
+    return "; ".join(texts) or "-"
+
+
 def rechecks_of(point: dict) -> int:
     return max(len(point.get("levels") or []) - 1, 0)
 
@@ -394,10 +496,10 @@ def doc_table(files) -> str:
                                                           e["unstable_sector"]),
                          max(rechecks_of(p) for p in pts), checked_at(pts),
                          max(p["morse_3d"] for p in pts),
-                         f"{max(gauges):.3g}" if gauges else "-"])
+                         f"{max(gauges):.3g}" if gauges else "-", model_3d_text(pts)])
     return markdown_table(["scene", "leg", "branch", "beta", "points", "labels", "shape",
-                           "stable (m = 0)", "3D", "re-checks", "checked at h/eps",
-                           "morse_3d (max)", "gauge (max)"], rows)
+                           "stable (m = 0)", "3D (sectors)", "re-checks", "checked at h/eps",
+                           "morse_3d (max)", "gauge (max)", "3D model"], rows)
 
 
 def summary_table(files) -> str:
@@ -441,6 +543,14 @@ def timing_text(files, workers: int) -> str:
                  + (f" (the file's grid {sum(first) / len(first):.1f} s" if first else "")
                  + (f", {len(again)} re-checks of {sum(again) / len(again):.1f} s each "
                     f"(at most {max(again):.0f} s))" if again else ")"))
+    checks = [p["check_3d"] for f in files for p in f["points"]
+              if p.get("check_3d") and p["check_3d"]["stable_3d"] != verdict_3d.NOT_COMPUTED]
+    if checks:
+        nodes = sorted(c["nodes"] for c in checks)
+        text += (f"; {len(checks)} 3D checks of {sum(c['seconds'] for c in checks) / len(checks):.0f} s "
+                 f"each (relaxation {sum(c['relax_seconds'] for c in checks) / len(checks):.0f} s, "
+                 f"spectrum {sum(c['spectrum_seconds'] for c in checks) / len(checks):.0f} s; "
+                 f"{nodes[0]} to {nodes[-1]} nodes)")
     return text + ", the modes drawn."
 
 
@@ -471,6 +581,11 @@ def main(argv=None) -> int:
                              f"(a mirror grid unfolded; default {MAX_UNKNOWNS})")
     parser.add_argument("--rechecks", type=int, default=RECHECKS,
                         help=f"re-checks per verdict at most (default {RECHECKS})")
+    parser.add_argument("--check-3d", choices=("none", "unresolved", "candidates", "all"),
+                        default="none", help="the 3D model's check of the points 2D left "
+                        "unresolved, of those and the ones unstable through m >= 1, or of all")
+    parser.add_argument("--max-3d-nodes", type=int, default=MAX_3D_NODES,
+                        help=f"the largest 3D box checked (default {MAX_3D_NODES})")
     parser.add_argument("--only", action="append", default=[], metavar="NAME",
                         help="judge only these files (FOLDER/NAME.h5; repeatable); with "
                              "--reuse the others are taken from the earlier JSON")
@@ -497,8 +612,8 @@ def main(argv=None) -> int:
     chosen = [str(args.folder / f"{name}.h5") for name in args.only] or files
     if args.only:  # judged again, whatever --reuse holds for them
         done = {f: r for f, r in done.items() if f not in chosen}
-    jobs = [(f, sample, args.pictures, args.vtk, args.max_unknowns, args.rechecks)
-            for f in chosen if f not in done]
+    jobs = [(f, sample, args.pictures, args.vtk, args.max_unknowns, args.rechecks,
+             args.check_3d, args.max_3d_nodes) for f in chosen if f not in done]
     if args.workers > 1:
         with ProcessPoolExecutor(args.workers) as pool:
             fresh = list(pool.map(analyse_file, *zip(*jobs))) if jobs else []

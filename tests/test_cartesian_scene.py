@@ -149,3 +149,13 @@ def test_the_command_line_writes_the_membrane(tmp_path, capsys):
     assert main(["--set", SMALL[0], "--set", SMALL[1], "--set", SMALL[2], "--vtp", str(path)]) == 0
     out = capsys.readouterr().out
     assert f"wrote {path}:" in out and "triangles, area" in out and path.stat().st_size > 1000
+
+
+def test_the_eigen_iteration_cap_is_a_setting_and_hitting_it_is_printed(capsys):
+    argv = [arg for pair in (("--set", s) for s in (*SMALL, "stability.max_iterations=1",
+                                                    "stability.tolerance=1e-12")) for arg in pair]
+    main(argv)
+    out = capsys.readouterr().out
+    assert "note: LOBPCG stopped at stability.max_iterations = 1" in out
+    with pytest.raises(ConfigError, match="stability.max_iterations"):
+        load_scene(None, ["stability.max_iterations=0"])

@@ -144,3 +144,19 @@ def test_bad_stability_settings_are_refused_naming_the_key():
     model = CartesianModel(CartesianGrid.cube(6, 1.0), eps=0.2, alpha=0.5, beta=1.0)
     with pytest.raises(ConfigError, match="stability.count"):
         spectrum(model, -np.ones(model.size), StabilitySettings(count=80))
+
+
+def test_hitting_the_iteration_cap_is_reported(sphere_eighth, caplog):
+    """Two LOBPCG iterations cannot reach 1e-10: the spectrum says it stopped at
+    stability.max_iterations (capped, a note, a warning); with room it is neither."""
+    model, x, _ = sphere_eighth
+    with caplog.at_level("WARNING"):
+        capped = spectrum(model, x, StabilitySettings(count=3, tolerance=1e-10, max_iterations=2))
+    assert capped.capped and not capped.converged and capped.iterations == 2
+    assert any("stability.max_iterations = 2" in note for note in capped.notes)
+    assert "stability.max_iterations = 2" in caplog.text
+    free = spectrum(model, x, StabilitySettings(count=3))
+    assert free.converged and not free.capped and free.iterations < 500
+    assert not any("max_iterations" in note for note in free.notes)
+    with pytest.raises(ConfigError, match="stability.max_iterations"):
+        StabilitySettings(max_iterations=0)

@@ -65,6 +65,8 @@ def report(relaxed) -> None:
         s = relaxed.spectrum
         print(f"  lowest eigenvalues {', '.join(f'{v:.6g}' for v in s.values)}; Morse index {s.morse_index()}"
               f"{'' if s.complete else ' (or more)'}; rigid modes excluded: {', '.join(s.rigid) or 'none'}")
+        for note in s.notes:
+            print(f"  note: {note}")
 
 if __name__ == "__main__":
     sys.exit(main())

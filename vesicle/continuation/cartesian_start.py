@@ -87,6 +87,15 @@ class RelaxSection:
 
 
 @dataclass(frozen=True)
+class StabilitySection:
+    max_iterations: int = field(default=500, metadata={"minimum": 1})
+    """LOBPCG's iterations for the eigenpairs; stopping there short of the tolerance is
+    reported (a warning and a note in the summary), not passed over"""
+    tolerance: float = field(default=1e-4, metadata={"exclusive_minimum": 0.0})
+    """LOBPCG's tolerance on each eigenpair's residual"""
+
+
+@dataclass(frozen=True)
 class Scene3D:
     name: str = "cartesian"
     grid: GridSection = GridSection()
@@ -95,6 +104,7 @@ class Scene3D:
     relax: RelaxSection = RelaxSection()
     eigenpairs: int = field(default=0, metadata={"minimum": 0})
     """the lowest eigenpairs of the constrained Hessian to compute (0: none)"""
+    stability: StabilitySection = StabilitySection()
 
 
 @dataclass
@@ -214,5 +224,9 @@ def relax_scene(scene: Scene3D) -> Relaxed:
     log.info("%s: %s after %d iterations, |g| %.3g, E %.10g", scene.name,
              "converged" if result.converged else "not converged", result.iterations, result.gradient_norm,
              result.energy)
-    found = spectrum(model, result.x, StabilitySettings(count=scene.eigenpairs)) if scene.eigenpairs else None
+    found = None
+    if scene.eigenpairs:
+        found = spectrum(model, result.x, StabilitySettings(count=scene.eigenpairs,
+                                                            max_iterations=scene.stability.max_iterations,
+                                                            tolerance=scene.stability.tolerance))
     return Relaxed(scene, model, result, found)

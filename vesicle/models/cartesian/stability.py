@@ -47,6 +47,8 @@ class StabilitySettings:
     tolerance: float = 1e-4
     """LOBPCG's tolerance on the residual |Hess E v / w - lambda v| of a unit v"""
     max_iterations: int = 500
+    """LOBPCG's iterations; a spectrum that stops there short of the tolerance says so
+    (``Spectrum.capped``, a note and a warning naming stability.max_iterations)"""
     zero: float = 1e-6
     """eigenvalues below -zero count in the Morse index"""
     shift: float | None = None
@@ -59,6 +61,8 @@ class StabilitySettings:
             raise ConfigError(f"stability.count must be at least 1, got {self.count!r}")
         if not self.tolerance > 0.0:
             raise ConfigError(f"stability.tolerance must be positive, got {self.tolerance!r}")
+        if self.max_iterations < 1:
+            raise ConfigError(f"stability.max_iterations must be at least 1, got {self.max_iterations!r}")
 
 
 @dataclass
@@ -72,6 +76,9 @@ class Spectrum:
     iterations: int
     converged: bool
     notes: list[str] = field(default_factory=list)
+    capped: bool = False
+    """LOBPCG used all its iterations (stability.max_iterations) and stopped short of the
+    tolerance: the values are its best estimates, not converged eigenvalues"""
 
     @property
     def free_values(self) -> np.ndarray:
@@ -184,8 +191,19 @@ def spectrum(model: CartesianModel, x: np.ndarray, settings: StabilitySettings =
     if not settings.exclude_rigid and rigid.shape[1]:
         mask = np.sum((rigid.T @ vectors) ** 2, axis=0) > RIGID_OVERLAP
     vectors = space.extend(vectors) / math.sqrt(w)  # unit in the metric: w v . v = 1
-    result = Spectrum(values, vectors, names, mask, rayleigh, residuals, len(history),
-                      bool(np.all(residuals <= settings.tolerance)))
+    converged = bool(np.all(residuals <= settings.tolerance))
+    # the history holds the start block's residuals, one entry per iteration and (scipy 1.17,
+    # when it stops at maxiter) the best iterate's again: more entries than iterations allowed
+    # means the cap was reached
+    capped = not converged and len(history) > settings.max_iterations
+    iterations = min(max(len(history) - 1, 0), settings.max_iterations)
+    result = Spectrum(values, vectors, names, mask, rayleigh, residuals, iterations, converged,
+                      capped=capped)
+    if result.capped:
+        text = (f"LOBPCG stopped at stability.max_iterations = {settings.max_iterations} short of its "
+                f"tolerance {settings.tolerance:g} (largest residual {float(np.max(residuals)):.3g})")
+        result.notes.append(text)
+        log.warning("cartesian spectrum: %s", text)
     if not result.complete:
         result.notes.append(f"all {values.size} computed eigenvalues are negative: the Morse index "
                             f"may exceed {result.morse_index(settings.zero)}; ask for more (stability.count)")
