@@ -256,6 +256,16 @@ def check_3d(branch, row: int, max_nodes: int = MAX_3D_NODES, budget: float = 30
     return out
 
 
+def add_3d_checks(branch, entries, which: str, max_nodes: int = MAX_3D_NODES) -> int:
+    """``check_3d`` of every entry ``wants_3d`` picks that has none yet; returns how many."""
+    made = 0
+    for entry in entries:
+        if wants_3d(entry, which) and "check_3d" not in entry:
+            entry["check_3d"] = check_3d(branch, entry["row"], max_nodes)
+            made += 1
+    return made
+
+
 def wants_3d(entry: dict, which: str) -> bool:
     """Whether a judged point gets the 3D check: ``which`` is none, unresolved (the verdicts
     2D left unresolved), candidates (those and the ones unstable through m >= 1) or all."""
@@ -307,9 +317,7 @@ def analyse_file(path: str, sample: int, pictures: str | None, vtk: str | None,
         logging.warning("%s, point %d: stable_3d %d after %d re-checks, %.0f s", branch.name, row,
                         fields["stable_3d"], len(record["levels"]) - 1, seconds)
     entries.sort(key=lambda e: e["row"])
-    for entry in entries:
-        if wants_3d(entry, which_3d):
-            entry["check_3d"] = check_3d(branch, entry["row"], max_3d_nodes)
+    add_3d_checks(branch, entries, which_3d, max_3d_nodes)
     drawn = None
     if pictures or vtk:
         drawn = draw_one(branch, entries, pictures, vtk, modes)
@@ -587,8 +595,8 @@ def main(argv=None) -> int:
     parser.add_argument("--max-3d-nodes", type=int, default=MAX_3D_NODES,
                         help=f"the largest 3D box checked (default {MAX_3D_NODES})")
     parser.add_argument("--only", action="append", default=[], metavar="NAME",
-                        help="judge only these files (FOLDER/NAME.h5; repeatable); with "
-                             "--reuse the others are taken from the earlier JSON")
+                        help="judge only these files (FOLDER/NAME.h5; repeatable); the "
+                             "others only as --reuse holds them")
     parser.add_argument("--reuse", type=Path, help="an earlier --out JSON: files it judged "
                         "(same path, same number of points) are taken from it")
     parser.add_argument("--quick", action="store_true", help="one sampled point per path")
@@ -610,10 +618,14 @@ def main(argv=None) -> int:
     sample = 1 if args.quick else args.sample
     done = reusable(args.reuse, files) if args.reuse else {}
     chosen = [str(args.folder / f"{name}.h5") for name in args.only] or files
-    if args.only:  # judged again, whatever --reuse holds for them
-        done = {f: r for f, r in done.items() if f not in chosen}
     jobs = [(f, sample, args.pictures, args.vtk, args.max_unknowns, args.rechecks,
              args.check_3d, args.max_3d_nodes) for f in chosen if f not in done]
+    for name in chosen:  # an earlier file's verdicts, with the 3D checks asked for now
+        if name in done and args.check_3d != "none":
+            started = time.perf_counter()
+            if add_3d_checks(read_branch(name), done[name]["points"], args.check_3d,
+                             args.max_3d_nodes):
+                done[name]["seconds"] += time.perf_counter() - started
     if args.workers > 1:
         with ProcessPoolExecutor(args.workers) as pool:
             fresh = list(pool.map(analyse_file, *zip(*jobs))) if jobs else []

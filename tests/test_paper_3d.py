@@ -159,3 +159,20 @@ def test_a_re_check_beyond_the_node_budget_is_not_made_and_says_so(paper_3d, coa
     fields, _, _, record = paper_3d.judge(coarse_branch, 0, max_unknowns=100)
     assert len(record["levels"]) == 1 and "--max-unknowns 100" in record["reason"]
     assert fields["stable_3d"] in (1, 0, -2)
+
+
+def test_a_3d_check_beyond_the_node_budget_is_not_run_and_says_so(paper_3d, coarse_branch):
+    out = paper_3d.check_3d(coarse_branch, 0, max_nodes=1000)
+    assert out["stable_3d"] == -1 and "--max-3d-nodes 1000" in out["reason"]
+    assert out["nodes"] > 1000 and out["symmetry"][0] == "periodic"  # every cos(m theta) fits
+    assert "not run" in paper_3d.model_3d_text([{"check_3d": out}])
+
+
+@pytest.mark.slow
+def test_the_3d_check_of_a_near_sphere_says_stable(paper_3d, coarse_branch):
+    """The Cartesian model on the embedded state (29 624 nodes, 42 s on the loaded machine):
+    relaxed within 1% of the axisymmetric W, its lowest non-rigid eigenvalue 5.66 beyond twice
+    its gauge (the rigid motions' largest Rayleigh quotient, 0.42)."""
+    out = paper_3d.check_3d(coarse_branch, 0)
+    assert out["converged"] and abs(out["w_3d"] / out["w_2d"] - 1.0) < 0.02
+    assert out["stable_3d"] == 1 and out["morse"] == 0 and out["lowest"][0] > 2 * out["gauge"]
