@@ -226,10 +226,13 @@ def draw_membrane(ax, membrane: Membrane3D, elev: float = 24.0, azim: float = -6
     collection.set_rasterized(True)
     ax.add_collection3d(collection)
     low, high = points.min(axis=0), points.max(axis=0)
-    centre, half = 0.5 * (low + high), 0.5 * max(float(np.max(high - low)), 1e-12)
-    ax.set(xlim=(centre[0] - half, centre[0] + half), ylim=(centre[1] - half, centre[1] + half),
-           zlim=(centre[2] - half, centre[2] + half))
-    ax.set_box_aspect((1.0, 1.0, 1.0))
+    # the body's own box, one scale on every axis: a flat body fills the panel's width
+    centre = 0.5 * (low + high)
+    half = np.maximum(0.5 * (high - low), 0.05 * max(float(np.max(high - low)), 1e-12))
+    ax.set(xlim=(centre[0] - half[0], centre[0] + half[0]),
+           ylim=(centre[1] - half[1], centre[1] + half[1]),
+           zlim=(centre[2] - half[2], centre[2] + half[2]))
+    ax.set_box_aspect(tuple(half))
     ax.set_proj_type("ortho")
     ax.view_init(elev=elev, azim=azim)
 
