@@ -60,6 +60,10 @@ MAX_UNKNOWNS = 120_000
 as the analysis unfolds it): the 100 x 100 scenes' h * 2/3 (150 x 150; mirrored 150 x 301)
 and one more step towards the mesh the gauge asks for fit, the cherry's 300 x 300 too."""
 RECHECKS = 2
+RECHECK_SECONDS = 240.0
+"""Wall-clock budget of one re-check's relaxation (solver.max_seconds): a saddle near its
+jump can crawl on the finer grid for many minutes (the cherry's round pot before its jump,
+300 x 300, on the loaded machine); past the budget the verdict stays unresolved, saying so."""
 """Re-checks per verdict: at h * 2/3, then (if still unresolved) at the mesh ``suggest_h``
 expects to resolve it, at least another factor 2/3 finer."""
 
@@ -142,7 +146,8 @@ def level_record(analysis, grid, seconds: float) -> dict:
             "unstable_sectors": [int(m) for m in analysis.unstable_sectors], "seconds": seconds}
 
 
-def judge(branch, row: int, max_unknowns: int = MAX_UNKNOWNS, rechecks: int = RECHECKS):
+def judge(branch, row: int, max_unknowns: int = MAX_UNKNOWNS, rechecks: int = RECHECKS,
+          seconds: float = RECHECK_SECONDS):
     """(fields, mode, seconds, record) of one stored point: its sectors m = 0..m_max on the
     file's grid, re-checked while not ``settled`` (at h * 2/3, then at the mesh the gauge asks
     for, at most ``rechecks`` times and on at most ``max_unknowns`` nodes). The fields are the
@@ -155,7 +160,8 @@ def judge(branch, row: int, max_unknowns: int = MAX_UNKNOWNS, rechecks: int = RE
 
     started = time.perf_counter()
     problem, u = point_problem(branch, row), branch.phi(row)
-    eps, solver = problem.eps, branch.scene.solver
+    eps = problem.eps
+    solver = dataclasses.replace(branch.scene.solver, max_seconds=seconds)
     options = dict(m_max=branch.scene.continuation.m_max, count=verdict_3d.POINT_COUNT, warn=False)
     weight = penalty_area_weight(problem, u)
     levels = [analyse_sectors(problem, u, weight, **options)]
@@ -300,7 +306,8 @@ def _finite(value) -> float | None:
 
 def analyse_file(path: str, sample: int, pictures: str | None, vtk: str | None,
                  max_unknowns: int = MAX_UNKNOWNS, rechecks: int = RECHECKS,
-                 which_3d: str = "none", max_3d_nodes: int = MAX_3D_NODES) -> dict:
+                 which_3d: str = "none", max_3d_nodes: int = MAX_3D_NODES,
+                 recheck_seconds: float = RECHECK_SECONDS) -> dict:
     """Every judged point of one branch file, and the picture of one unstable mode."""
     logging.basicConfig(level=logging.WARNING)
     started = time.perf_counter()
@@ -312,7 +319,8 @@ def analyse_file(path: str, sample: int, pictures: str | None, vtk: str | None,
                                            "gauge_3d")}
         entries.append(point_entry(branch, int(row), fields, "run"))
     for row in sample_rows(branch, sample):
-        fields, modes[row], seconds, record = judge(branch, row, max_unknowns, rechecks)
+        fields, modes[row], seconds, record = judge(branch, row, max_unknowns, rechecks,
+                                                    recheck_seconds)
         entries.append(point_entry(branch, row, fields, "script", seconds, record))
         logging.warning("%s, point %d: stable_3d %d after %d re-checks, %.0f s", branch.name, row,
                         fields["stable_3d"], len(record["levels"]) - 1, seconds)
@@ -589,6 +597,9 @@ def main(argv=None) -> int:
                              f"(a mirror grid unfolded; default {MAX_UNKNOWNS})")
     parser.add_argument("--rechecks", type=int, default=RECHECKS,
                         help=f"re-checks per verdict at most (default {RECHECKS})")
+    parser.add_argument("--recheck-seconds", type=float, default=RECHECK_SECONDS,
+                        help="wall-clock budget of one re-check's relaxation (default "
+                             f"{RECHECK_SECONDS:g} s)")
     parser.add_argument("--check-3d", choices=("none", "unresolved", "candidates", "all"),
                         default="none", help="the 3D model's check of the points 2D left "
                         "unresolved, of those and the ones unstable through m >= 1, or of all")
@@ -619,7 +630,8 @@ def main(argv=None) -> int:
     done = reusable(args.reuse, files) if args.reuse else {}
     chosen = [str(args.folder / f"{name}.h5") for name in args.only] or files
     jobs = [(f, sample, args.pictures, args.vtk, args.max_unknowns, args.rechecks,
-             args.check_3d, args.max_3d_nodes) for f in chosen if f not in done]
+             args.check_3d, args.max_3d_nodes, args.recheck_seconds)
+            for f in chosen if f not in done]
     for name in chosen:  # an earlier file's verdicts, with the 3D checks asked for now
         if name in done and args.check_3d != "none":
             started = time.perf_counter()
