@@ -143,7 +143,22 @@ def level_record(analysis, grid, seconds: float) -> dict:
     return {"grid": [grid.m, grid.n], "h_over_eps": analysis.h / analysis.eps,
             "margin": _finite(analysis.margin), "gauge": _finite(analysis.gauge),
             "resolved": bool(analysis.resolved), "stable_3d": bool(analysis.stable_3d),
-            "unstable_sectors": [int(m) for m in analysis.unstable_sectors], "seconds": seconds}
+            "unstable_sectors": [int(m) for m in analysis.unstable_sectors],
+            "lowest": {str(sec.m): _finite(sec.lowest) for sec in analysis.sectors},
+            "seconds": seconds}
+
+
+def clear_sectors(level: dict) -> tuple[list[int], list[int]]:
+    """(sectors whose lowest eigenvalue lies beyond GAUGE_SAFETY gauges of zero, the rest) at
+    one level: an unresolved verdict may still be settled for every m >= 1, its one soft mode
+    the axisymmetric m = 0 one of a nearby fold."""
+    from vesicle.models.phasefield.sector_stability import GAUGE_SAFETY
+
+    gauge = level["gauge"] if level["gauge"] is not None else math.inf
+    clear, soft = [], []
+    for m, value in sorted((level.get("lowest") or {}).items(), key=lambda kv: int(kv[0])):
+        (clear if value is not None and abs(value) > GAUGE_SAFETY * gauge else soft).append(int(m))
+    return clear, soft
 
 
 def judge(branch, row: int, max_unknowns: int = MAX_UNKNOWNS, rechecks: int = RECHECKS,
@@ -453,10 +468,14 @@ def runs(entries):
     return groups
 
 
-def verdict_text(stable: int, stable_3d: int, sector: int) -> str:
+def verdict_text(stable: int, stable_3d: int, sector: int, level: dict | None = None) -> str:
     if stable_3d == 1:
         return "**stable in 3D**"
     if stable_3d == -2:
+        clear, soft = clear_sectors(level) if level else ([], [])
+        if level and soft == [0] and all(level["lowest"][str(m)] > 0.0 for m in clear):
+            return ("unresolved in m = 0 only (lowest "
+                    f"{level['lowest']['0']:.3g}); stable through m = 1..{max(clear)}")
         return "unresolved"
     if sector == 0:
         return "unstable (m = 0" + (", z-odd: the mirror hid it)" if stable == 1 else ")")
@@ -509,7 +528,8 @@ def doc_table(files) -> str:
             gauges = [p["gauge_3d"] for p in pts if p["gauge_3d"] is not None]
             rows.append([f["name"], e["leg"] + 1, e["branch"], beta, len(pts), labels or "",
                          e["shape"], stable, verdict_text(e["stable"], e["stable_3d"],
-                                                          e["unstable_sector"]),
+                                                          e["unstable_sector"],
+                                                          (e.get("levels") or [None])[-1]),
                          max(rechecks_of(p) for p in pts), checked_at(pts),
                          max(p["morse_3d"] for p in pts),
                          f"{max(gauges):.3g}" if gauges else "-", model_3d_text(pts)])
@@ -529,10 +549,22 @@ def summary_table(files) -> str:
         grid = f"{f['grid'][0]} x {f['grid'][1]}" + (" (mirror)" if f["mirror"] else "")
         rows.append([f["name"], grid, f"{f['h_over_eps']:.2f}",
                      sum(rechecks_of(p) for p in pts), checked_at(pts), len(pts), counts[1],
-                     counts[0], only, ", ".join(map(str, sectors)) or "-", counts[-2]])
+                     counts[0], only, ", ".join(map(str, sectors)) or "-", unresolved_count(pts)])
     return markdown_table(["scene", "grid", "h/eps", "re-checks", "checked at h/eps",
                            "points judged", "stable in 3D", "unstable", "of which stable "
                            "among axisymmetric shapes", "sectors", "unresolved"], rows)
+
+
+def m0_only(point: dict) -> bool:
+    """An unresolved verdict whose every sector m >= 1 is stable beyond its gauge."""
+    return point["stable_3d"] == -2 and bool(point.get("levels")) and \
+        verdict_text(point["stable"], -2, -1, point["levels"][-1]).startswith("unresolved in m = 0")
+
+
+def unresolved_count(points) -> str:
+    total = sum(p["stable_3d"] == -2 for p in points)
+    only = sum(m0_only(p) for p in points)
+    return f"{total} ({only} in m = 0 only)" if only else str(total)
 
 
 def unresolved_text(files) -> str:

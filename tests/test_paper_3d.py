@@ -176,3 +176,16 @@ def test_the_3d_check_of_a_near_sphere_says_stable(paper_3d, coarse_branch):
     out = paper_3d.check_3d(coarse_branch, 0)
     assert out["converged"] and abs(out["w_3d"] / out["w_2d"] - 1.0) < 0.02
     assert out["stable_3d"] == 1 and out["morse"] == 0 and out["lowest"][0] > 2 * out["gauge"]
+
+
+def test_an_unresolved_verdict_soft_only_in_m0_says_so(paper_3d):
+    """A state by a fold: m = 0's lowest eigenvalue within two gauges of zero, every other
+    sector clear of it and positive: settled for every m >= 1, not for m = 0."""
+    level = {"gauge": 0.07, "lowest": {"0": 0.057, "1": 1.2, "2": 0.9, "3": 3.0, "4": 8.0}}
+    assert paper_3d.clear_sectors(level) == ([1, 2, 3, 4], [0])
+    text = paper_3d.verdict_text(-1, -2, -1, level)
+    assert text.startswith("unresolved in m = 0 only") and "m = 1..4" in text
+    soft_m2 = {"gauge": 0.07, "lowest": {"0": 0.057, "1": 1.2, "2": 0.1, "3": 3.0, "4": 8.0}}
+    assert paper_3d.verdict_text(-1, -2, -1, soft_m2) == "unresolved"
+    point = {"stable": -1, "stable_3d": -2, "levels": [level]}
+    assert paper_3d.unresolved_count([point, {**point, "levels": [soft_m2]}]) == "2 (1 in m = 0 only)"
