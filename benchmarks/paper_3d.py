@@ -374,6 +374,19 @@ def deformed_surface(branch, row: int, psi: np.ndarray, m: int):
     return surface, mode_displacement(grid, u, surface, psi, m, AMPLITUDE)
 
 
+def sector_mode(branch, row: int, m: int) -> np.ndarray | None:
+    """The softest eigenvector of sector ``m`` at point ``row`` on the file's grid (one
+    sector's analysis: what a reused verdict did not keep)."""
+    from vesicle.models.phasefield.azimuthal import penalty_area_weight
+    from vesicle.models.phasefield.sector_stability import analyse_sectors
+
+    problem, u = point_problem(branch, row), branch.phi(row)
+    analysis = analyse_sectors(problem, u, penalty_area_weight(problem, u), m_max=m, count=2,
+                               m_min=m, warn=False)
+    psi = analysis.sector(m).softest
+    return None if psi is None else verdict_3d.folded(problem.grid, psi)
+
+
 def stored_mode(branch, row: int) -> np.ndarray | None:
     """The unstable sector's eigenvector the run stored for ``row`` (arclength files keep it
     in /modes, ``points.mode_3d``), or None."""
@@ -390,8 +403,10 @@ def draw_one(branch, entries, pictures: str | None, vtk: str | None,
         return None
     row, m = chosen["row"], chosen["unstable_sector"]
     psi = stored_mode(branch, row)
-    if psi is None:  # natural runs store no modes: the one judged here
+    if psi is None:  # natural runs store no modes: the one judged here, or the sector again
         psi = (modes or {}).get(row)
+    if psi is None:
+        psi = sector_mode(branch, row, m)
     if psi is None:
         return None
     surface, shift = deformed_surface(branch, row, psi, m)
@@ -664,12 +679,19 @@ def main(argv=None) -> int:
     jobs = [(f, sample, args.pictures, args.vtk, args.max_unknowns, args.rechecks,
              args.check_3d, args.max_3d_nodes, args.recheck_seconds)
             for f in chosen if f not in done]
-    for name in chosen:  # an earlier file's verdicts, with the 3D checks asked for now
-        if name in done and args.check_3d != "none":
-            started = time.perf_counter()
-            if add_3d_checks(read_branch(name), done[name]["points"], args.check_3d,
-                             args.max_3d_nodes):
-                done[name]["seconds"] += time.perf_counter() - started
+    for name in chosen:  # an earlier file's verdicts, with the 3D checks and pictures asked now
+        if name not in done:
+            continue
+        started, earlier, work = time.perf_counter(), done[name], 0
+        if args.check_3d != "none":
+            work += add_3d_checks(read_branch(name), earlier["points"], args.check_3d,
+                                  args.max_3d_nodes)
+        if (args.pictures or args.vtk) and not earlier.get("drawn"):
+            earlier["drawn"] = draw_one(read_branch(name), earlier["points"], args.pictures,
+                                        args.vtk)
+            work += earlier["drawn"] is not None
+        if work:
+            earlier["seconds"] += time.perf_counter() - started
     if args.workers > 1:
         with ProcessPoolExecutor(args.workers) as pool:
             fresh = list(pool.map(analyse_file, *zip(*jobs))) if jobs else []
