@@ -224,12 +224,15 @@ CHECK_3D_COUNT = 3
 """Non-rigid eigenpairs of the 3D check: the verdict needs the lowest; two more show the gap."""
 
 
-def check_3d(branch, row: int, max_nodes: int = MAX_3D_NODES, budget: float = 300.0) -> dict:
+def check_3d(branch, row: int, max_nodes: int = MAX_3D_NODES, budget: float = 300.0,
+             sector: int | None = None) -> dict:
     """The point's 3D verdict from the Cartesian model: the state embedded (cartesian_bridge,
     the box cropped to the body plus MARGIN_EPS eps, x periodic so that every sector's
     cos(m theta) fits, z periodic when that box fits ``max_nodes`` too, else mirrored: z-odd
     perturbations are then left out), relaxed there by Newton-Krylov (the rigid motions left
-    out), and its lowest non-rigid eigenvalues by LOBPCG. Stable when the lowest exceeds
+    out), and its lowest non-rigid eigenvalues by LOBPCG. With an even ``sector`` (the check
+    of an instability the sector analysis found there) x is a mirror axis too: the quarter or
+    eighth box holds cos(m theta) at half the cost. Stable when the lowest exceeds
     GAUGE_SAFETY times the largest rigid Rayleigh quotient (the 3D gauge), unstable when it
     lies that far below zero, else unresolved (-2), as the sector analysis judges."""
     from vesicle.continuation.cartesian_bridge import box_for, embed
@@ -242,17 +245,18 @@ def check_3d(branch, row: int, max_nodes: int = MAX_3D_NODES, budget: float = 30
     problem, u = problem_of(branch, row), branch.phi(row)
     margin, h = MARGIN_EPS * problem.eps, max(problem.grid.h, H_3D_OVER_EPS * problem.eps)
     for z_symmetry in ("periodic", "auto"):
-        grid, _ = box_for(problem.grid, u, h=h, m=1, margin=margin, z_symmetry=z_symmetry)
+        grid, _ = box_for(problem.grid, u, h=h, m=1 if sector is None else sector, margin=margin,
+                          z_symmetry=z_symmetry)
         nodes = int(np.prod(grid.shape))
         if nodes <= max_nodes:
             break
     out = {"shape": list(grid.shape), "symmetry": list(grid.symmetry), "nodes": nodes,
-           "h_over_eps": grid.h / problem.eps}
+           "h_over_eps": grid.h / problem.eps, "sector": sector}
     if nodes > max_nodes:
         return {**out, "stable_3d": verdict_3d.NOT_COMPUTED,
                 "reason": f"{nodes} nodes (--max-3d-nodes {max_nodes})"}
-    placed = embed(problem, u, mode=np.zeros(problem.grid.shape), m=1, h=h, margin=margin,
-                   z_symmetry=z_symmetry)
+    placed = embed(problem, u, mode=np.zeros(problem.grid.shape), m=1 if sector is None else sector,
+                   h=h, margin=margin, z_symmetry=z_symmetry)
     model = placed.model
     settings = RelaxSettings(tolerance=1e-5, max_iterations=100, krylov_maxiter=600,
                              max_seconds=budget, deflation=24, ritz=8)
@@ -282,7 +286,8 @@ def add_3d_checks(branch, entries, which: str, max_nodes: int = MAX_3D_NODES) ->
     made = 0
     for entry in entries:
         if wants_3d(entry, which) and "check_3d" not in entry:
-            entry["check_3d"] = check_3d(branch, entry["row"], max_nodes)
+            m = entry["unstable_sector"] if entry["stable_3d"] == 0 else None
+            entry["check_3d"] = check_3d(branch, entry["row"], max_nodes, sector=m)
             made += 1
     return made
 
