@@ -387,7 +387,7 @@ def sector_mode(branch, row: int, m: int) -> np.ndarray | None:
 
     problem, u = point_problem(branch, row), branch.phi(row)
     analysis = analyse_sectors(problem, u, penalty_area_weight(problem, u), m_max=m, count=2,
-                               m_min=m, warn=False)
+                               m_min=min(m, 1), warn=False)  # m_min is 0 or 1
     psi = analysis.sector(m).softest
     return None if psi is None else verdict_3d.folded(problem.grid, psi)
 
