@@ -281,22 +281,26 @@ def check_3d(branch, row: int, max_nodes: int = MAX_3D_NODES, budget: float = 30
     return out
 
 
-def add_3d_checks(branch, entries, which: str, max_nodes: int = MAX_3D_NODES) -> int:
+def add_3d_checks(branch, entries, which: str, max_nodes: int = MAX_3D_NODES,
+                  listed=()) -> int:
     """``check_3d`` of every entry ``wants_3d`` picks that has none yet; returns how many."""
     made = 0
     for entry in entries:
-        if wants_3d(entry, which) and "check_3d" not in entry:
+        if wants_3d(entry, which, listed) and "check_3d" not in entry:
             m = entry["unstable_sector"] if entry["stable_3d"] == 0 else None
             entry["check_3d"] = check_3d(branch, entry["row"], max_nodes, sector=m)
             made += 1
     return made
 
 
-def wants_3d(entry: dict, which: str) -> bool:
-    """Whether a judged point gets the 3D check: ``which`` is none, unresolved (the verdicts
-    2D left unresolved), candidates (those and the ones unstable through m >= 1) or all."""
+def wants_3d(entry: dict, which: str, listed=()) -> bool:
+    """Whether a judged point gets the 3D check: ``which`` is none, listed (its row is in
+    ``listed``), unresolved (the verdicts 2D left unresolved), candidates (those and the ones
+    unstable through m >= 1) or all."""
     if which == "all":
         return True
+    if which == "listed":
+        return entry["row"] in listed
     unresolved = entry["stable_3d"] == verdict_3d.NOT_RESOLVED
     if which == "unresolved":
         return unresolved
@@ -327,7 +331,7 @@ def _finite(value) -> float | None:
 def analyse_file(path: str, sample: int, pictures: str | None, vtk: str | None,
                  max_unknowns: int = MAX_UNKNOWNS, rechecks: int = RECHECKS,
                  which_3d: str = "none", max_3d_nodes: int = MAX_3D_NODES,
-                 recheck_seconds: float = RECHECK_SECONDS) -> dict:
+                 recheck_seconds: float = RECHECK_SECONDS, listed=()) -> dict:
     """Every judged point of one branch file, and the picture of one unstable mode."""
     logging.basicConfig(level=logging.WARNING)
     started = time.perf_counter()
@@ -345,7 +349,7 @@ def analyse_file(path: str, sample: int, pictures: str | None, vtk: str | None,
         logging.warning("%s, point %d: stable_3d %d after %d re-checks, %.0f s", branch.name, row,
                         fields["stable_3d"], len(record["levels"]) - 1, seconds)
     entries.sort(key=lambda e: e["row"])
-    add_3d_checks(branch, entries, which_3d, max_3d_nodes)
+    add_3d_checks(branch, entries, which_3d, max_3d_nodes, listed)
     drawn = None
     if pictures or vtk:
         drawn = draw_one(branch, entries, pictures, vtk, modes)
@@ -652,16 +656,21 @@ def main(argv=None) -> int:
     parser.add_argument("--recheck-seconds", type=float, default=RECHECK_SECONDS,
                         help="wall-clock budget of one re-check's relaxation (default "
                              f"{RECHECK_SECONDS:g} s)")
-    parser.add_argument("--check-3d", choices=("none", "unresolved", "candidates", "all"),
-                        default="none", help="the 3D model's check of the points 2D left "
-                        "unresolved, of those and the ones unstable through m >= 1, or of all")
+    parser.add_argument("--check-3d", choices=("none", "listed", "unresolved", "candidates",
+                                               "all"),
+                        default="none", help="the 3D model's check of the --point points, of "
+                        "the points 2D left unresolved, of those and the ones unstable through "
+                        "m >= 1, or of all")
+    parser.add_argument("--point", action="append", default=[], metavar="NAME:ROW",
+                        help="a point for --check-3d listed (repeatable)")
     parser.add_argument("--max-3d-nodes", type=int, default=MAX_3D_NODES,
                         help=f"the largest 3D box checked (default {MAX_3D_NODES})")
     parser.add_argument("--only", action="append", default=[], metavar="NAME",
                         help="judge only these files (FOLDER/NAME.h5; repeatable); the "
                              "others only as --reuse holds them")
-    parser.add_argument("--reuse", type=Path, help="an earlier --out JSON: files it judged "
-                        "(same path, same number of points) are taken from it")
+    parser.add_argument("--reuse", type=Path, action="append", default=[],
+                        help="an earlier --out JSON: files it judged (same path, same number of "
+                             "points) are taken from it; repeatable, a later one's file first")
     parser.add_argument("--quick", action="store_true", help="one sampled point per path")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.WARNING)
@@ -679,10 +688,18 @@ def main(argv=None) -> int:
     if not files:
         raise SystemExit(f"{args.folder}: no branch files")
     sample = 1 if args.quick else args.sample
-    done = reusable(args.reuse, files) if args.reuse else {}
+    done = {}
+    for earlier in args.reuse:
+        done.update(reusable(earlier, files))
+    listed: dict[str, set] = {}
+    for point in args.point:
+        name, _, row = point.rpartition(":")
+        if not name or not row.isdigit():
+            raise SystemExit(f"--point: NAME:ROW, got {point!r}")
+        listed.setdefault(str(args.folder / f"{name}.h5"), set()).add(int(row))
     chosen = [str(args.folder / f"{name}.h5") for name in args.only] or files
     jobs = [(f, sample, args.pictures, args.vtk, args.max_unknowns, args.rechecks,
-             args.check_3d, args.max_3d_nodes, args.recheck_seconds)
+             args.check_3d, args.max_3d_nodes, args.recheck_seconds, listed.get(f, ()))
             for f in chosen if f not in done]
     for name in chosen:  # an earlier file's verdicts, with the 3D checks and pictures asked now
         if name not in done:
@@ -690,7 +707,7 @@ def main(argv=None) -> int:
         started, earlier, work = time.perf_counter(), done[name], 0
         if args.check_3d != "none":
             work += add_3d_checks(read_branch(name), earlier["points"], args.check_3d,
-                                  args.max_3d_nodes)
+                                  args.max_3d_nodes, listed.get(name, ()))
         if (args.pictures or args.vtk) and not earlier.get("drawn"):
             earlier["drawn"] = draw_one(read_branch(name), earlier["points"], args.pictures,
                                         args.vtk)
