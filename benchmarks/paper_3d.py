@@ -527,6 +527,13 @@ def model_3d_text(points) -> str:
     return "; ".join(texts) or "-"
 
 
+def settled_record(point: dict) -> bool:
+    """A judged point's verdict is ``settled`` at its finest level (a run's: taken as it is)."""
+    levels = point.get("levels") or []
+    return not levels or (levels[-1]["resolved"]
+                          and levels[-1]["h_over_eps"] <= TRUSTED_H_OVER_EPS + 1e-9)
+
+
 def rechecks_of(point: dict) -> int:
     return max(len(point.get("levels") or []) - 1, 0)
 
@@ -550,10 +557,12 @@ def doc_table(files) -> str:
             e = pts[0]
             stable = {1: "yes", 0: "no", -1: "-"}[e["stable"]]
             gauges = [p["gauge_3d"] for p in pts if p["gauge_3d"] is not None]
+            verdict = verdict_text(e["stable"], e["stable_3d"], e["unstable_sector"],
+                                   (e.get("levels") or [None])[-1])
+            if e["stable_3d"] in (0, 1) and any(not settled_record(p) for p in pts):
+                verdict += " (on the file's grid only: the re-check failed)"
             rows.append([f["name"], e["leg"] + 1, e["branch"], beta, len(pts), labels or "",
-                         e["shape"], stable, verdict_text(e["stable"], e["stable_3d"],
-                                                          e["unstable_sector"],
-                                                          (e.get("levels") or [None])[-1]),
+                         e["shape"], stable, verdict,
                          max(rechecks_of(p) for p in pts), checked_at(pts),
                          max(p["morse_3d"] for p in pts),
                          f"{max(gauges):.3g}" if gauges else "-", model_3d_text(pts)])
