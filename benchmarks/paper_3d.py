@@ -234,7 +234,9 @@ def check_3d(branch, row: int, max_nodes: int = MAX_3D_NODES, budget: float = 30
     of an instability the sector analysis found there) x is a mirror axis too: the quarter or
     eighth box holds cos(m theta) at half the cost. Stable when the lowest exceeds
     GAUGE_SAFETY times the largest rigid Rayleigh quotient (the 3D gauge), unstable when it
-    lies that far below zero, else unresolved (-2), as the sector analysis judges."""
+    lies that far below zero, else unresolved (-2), as the sector analysis judges; a state
+    the relaxation did not bring to its tolerance, or (for "stable") a spectrum LOBPCG did not
+    converge, is unresolved too."""
     from vesicle.continuation.cartesian_bridge import box_for, embed
     from vesicle.continuation.cartesian_bridge import point_problem as problem_of
     from vesicle.models.cartesian.relax import RelaxSettings, newton_krylov
@@ -266,14 +268,21 @@ def check_3d(branch, row: int, max_nodes: int = MAX_3D_NODES, budget: float = 30
     free = [float(v) for v in found.free_values]
     gauge = max((abs(v) for v in found.rigid_rayleigh.values()), default=0.0)
     lowest = free[0] if free else math.nan
-    resolved = relaxed.converged and abs(lowest) > GAUGE_SAFETY * gauge
+    # LOBPCG's Ritz values bound the eigenvalues from above: a negative one proves an
+    # instability even when it stopped at its cap, a positive one proves nothing then
+    unstable = lowest < -GAUGE_SAFETY * gauge
+    stable = lowest > GAUGE_SAFETY * gauge and found.converged
+    resolved = relaxed.converged and (unstable or stable)
+    why = ("" if resolved else "the 3D relaxation did not converge" if not relaxed.converged
+           else "LOBPCG stopped at its cap (its values bound the eigenvalues from above)"
+           if not found.converged and lowest > 0.0 else "the lowest within 2 gauges of zero")
     out.update(w_3d=float(model.parts(relaxed.x).bending), w_2d=float(problem.parts(u).bending),
                converged=bool(relaxed.converged), iterations=relaxed.iterations,
                relax_seconds=relaxed.seconds, spectrum_seconds=time.perf_counter() - clock,
                spectrum_converged=bool(found.converged), lowest=free, morse=found.morse_index(),
                rigid={k: float(v) for k, v in found.rigid_rayleigh.items()}, gauge=gauge,
                stable_3d=(int(lowest > 0.0) if resolved else verdict_3d.NOT_RESOLVED),
-               reason="" if relaxed.converged else "the 3D relaxation did not converge",
+               reason=why,
                seconds=time.perf_counter() - started)
     logging.warning("%s, point %d in 3D (%s, %d nodes): lowest %s, gauge %.3g, %.0f s",
                     branch.name, row, "x".join(map(str, grid.shape)), nodes,
@@ -519,11 +528,11 @@ def model_3d_text(points) -> str:
             texts.append(f"not run ({c['reason']})")
             continue
         word = {1: "stable", 0: f"unstable (index {c['morse']})",
-                -2: "unresolved"}[c["stable_3d"]]
+                -2: f"unresolved ({c.get('reason') or 'within 2 gauges'})"}[c["stable_3d"]]
         lowest = c["lowest"][0] if c["lowest"] else float("nan")
         texts.append(f"{word}: lowest {lowest:.3g}, gauge {c['gauge']:.2g} "
-                     f"({'x'.join(map(str, c['shape']))}, {c['seconds']:.0f} s"
-                     + ("" if c["converged"] else ", not converged") + ")")
+                     f"({'x'.join(map(str, c['shape']))}, {c['nodes']} nodes, "
+                     f"{c['seconds']:.0f} s)")
     return "; ".join(texts) or "-"
 
 
