@@ -3,24 +3,27 @@
 which only within the axisymmetric class (and through which azimuthal sector m they are
 unstable), with pictures of the unstable eigenmodes (docs/stability-3d.md, section 12).
 
-It reads the branch files of a sweep and judges their points with
-``verdict_3d.point_verdict`` (sectors m = 0..4, each unresolved verdict re-checked once at
-h * 2/3): the verdicts the run recorded (``continuation.stability_3d: jumps``: the labelled
-points and the last point before each jump) are kept, and ``--sample`` more points per
-path (a leg's run of points on one branch) are judged here, evenly spaced in the rows. For
-one point per file that is stable among axisymmetric shapes but not in 3D, the surface
-deformed along its unstable mode psi(r, z) cos(m theta) is drawn (matplotlib, PNG) and
-written for ParaView (VTK PolyData with the displacement as point data).
+It reads the branch files of a sweep and judges their points by the sector analysis (m =
+0..m_max): the verdicts the run recorded (``continuation.stability_3d: jumps``) are kept, and
+``--sample`` more points per path (a leg's run of points on one branch) are judged here, each
+re-checked until it is settled, resolved on a grid at h/eps <= 0.5 (``judge``: at h * 2/3,
+then at the mesh the gauge asks for; ``--rechecks``, ``--max-unknowns``,
+``--recheck-seconds``). ``--check-3d`` adds the Cartesian model's verdict of chosen points
+(``check_3d``). For one point per file that is unstable through a sector m >= 1, the surface
+deformed along its mode psi(r, z) cos(m theta) is drawn (matplotlib, PNG) and written for
+ParaView (VTK PolyData with the displacement as point data).
 
-    vesicle sweep --config paper-fig6 --workers 2 --set continuation.stability_3d=jumps \\
+    vesicle sweep --config paper-fig6 --workers 1 --set continuation.stability_3d=none \\
         --out runs/paper-fig6-3d
-    python benchmarks/paper_3d.py runs/paper-fig6-3d [--sample 3] [--workers 2]
-        [--out benchmarks/out/paper-3d.json] [--pictures docs/img/stability-3d]
-        [--vtk DIR] [--max-unknowns 50000] [--reuse EARLIER.json] [--doc]
+    python benchmarks/paper_3d.py runs/paper-fig6-3d [--sample 2] [--workers 1]
+        [--out benchmarks/out/paper-3d.json] [--pictures docs/img/stability-3d] [--vtk DIR]
+        [--rechecks 2] [--max-unknowns 120000] [--recheck-seconds 240]
+        [--check-3d none|listed|unresolved|candidates|all] [--point NAME:ROW ...]
+        [--max-3d-nodes 700000] [--only NAME ...] [--reuse EARLIER.json ...] [--doc]
 
 Without the run's verdicts (``stability_3d: none``) a path's first and last points are
-judged; an unresolved verdict is re-checked once at h * 2/3 only when that grid has at most
-``--max-unknowns`` unknowns; ``--reuse`` takes unchanged files from an earlier --out.
+judged; ``--reuse`` takes unchanged files from earlier --out files (a later one first),
+adding the 3D checks and pictures asked for now; ``--only`` judges the named files only.
 
 ``--doc`` rewrites the generated block ``paper-3d`` of docs/stability-3d.md.
 """
