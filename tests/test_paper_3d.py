@@ -170,7 +170,7 @@ def test_a_3d_check_beyond_the_node_budget_is_not_run_and_says_so(paper_3d, coar
 
 @pytest.mark.slow
 def test_the_3d_check_of_a_near_sphere_says_stable(paper_3d, coarse_branch):
-    """The Cartesian model on the embedded state (29 624 nodes, 42 s on the loaded machine):
+    """The Cartesian model on the embedded state (29 624 nodes, 12 s to 42 s as the machine is loaded):
     relaxed within 1% of the axisymmetric W, its lowest non-rigid eigenvalue 5.66 beyond twice
     its gauge (the rigid motions' largest Rayleigh quotient, 0.42)."""
     out = paper_3d.check_3d(coarse_branch, 0)
