@@ -174,3 +174,18 @@ def test_a_file_that_is_not_image_data_is_one_line(tmp_path):
     bad = tmp_path / "bad.vti"
     bad.write_text("<VTKFile type='PolyData'></VTKFile>")
     refused(run(bad, "--view", "3d"), "bad.vti", "not VTK image data")
+
+
+def test_a_large_surface_is_decimated_for_the_picture(image_file):
+    """mplot3d sorts every facet: above MAX_TRIANGLES the drawing takes VTK's decimation."""
+    pytest.importorskip("vtk")
+    from vesicle.plotting.surface3d import fewer_triangles, membrane_of
+
+    surface = membrane_of(image_file[0])
+    points, triangles = fewer_triangles(surface.points, surface.triangles, limit=500)
+    assert len(triangles) < 0.6 * len(surface.triangles) and len(triangles) <= 600
+    assert triangles.max() < len(points)
+    radius = np.linalg.norm(points, axis=1)
+    assert np.all(np.abs(radius - 1.0) < 0.05)  # still the unit sphere
+    same = fewer_triangles(surface.points, surface.triangles, limit=len(surface.triangles))
+    assert same[1] is surface.triangles

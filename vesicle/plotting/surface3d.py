@@ -182,8 +182,8 @@ def fewer_triangles(points: np.ndarray, triangles: np.ndarray, limit: int = MAX_
     vertices.SetData(numpy_to_vtk(np.ascontiguousarray(points), deep=True))
     mesh.SetPoints(vertices)
     cells = vtk.vtkCellArray()
-    cells.SetCells(len(triangles), numpy_to_vtkIdTypeArray(
-        np.column_stack([np.full(len(triangles), 3), triangles]).ravel().astype(np.int64), deep=True))
+    offsets = numpy_to_vtkIdTypeArray(3 * np.arange(len(triangles) + 1, dtype=np.int64), deep=True)
+    cells.SetData(offsets, numpy_to_vtkIdTypeArray(triangles.ravel().astype(np.int64), deep=True))
     mesh.SetPolys(cells)
     reduce = vtk.vtkQuadricDecimation()
     reduce.SetInputData(mesh)
