@@ -121,3 +121,71 @@ def test_reuse_takes_an_unchanged_file_from_the_earlier_json(paper_3d, folder, t
     assert paper_3d.main([str(folder), "--sample", "0", "--reuse", str(out),
                           "--out", str(again)]) == 0
     assert json.loads(again.read_text())["files"] == first
+
+
+@pytest.fixture(scope="module")
+def coarse_branch(tmp_path_factory):
+    """A real two-point branch file of a near-sphere at h/eps = 0.67 (an untrusted grid),
+    written by ``vesicle continue`` through click's runner in about 2 s."""
+    import yaml
+    from click.testing import CliRunner
+
+    from vesicle.cli import main as vesicle
+    from vesicle.io.branch_reader import read_branch
+
+    folder = tmp_path_factory.mktemp("coarse")
+    scene = {"name": "tiny", "domain": {"r_max": 1.6, "z_length": 1.6}, "grid": {"m": 24, "n": 24},
+             "model": {"eps": 0.1, "beta": 5.9}, "seed": {"shape": "spheroid"},
+             "continuation": {"legs": [{"to": 5.95}], "step": 0.05, "stability": "none"}}
+    (folder / "tiny.yaml").write_text(yaml.safe_dump(scene))
+    result = CliRunner().invoke(vesicle, ["continue", "--config", str(folder / "tiny.yaml"),
+                                          "--out", str(folder), "-q"])
+    assert result.exit_code == 0, result.output
+    return read_branch(folder / "tiny.h5")
+
+
+def test_a_verdict_on_an_untrusted_grid_is_re_checked_until_settled(paper_3d, coarse_branch):
+    """h/eps = 0.67 is above TRUSTED_H_OVER_EPS: the verdict is re-checked at h * 2/3 (0.44)
+    whether or not it was resolved there, and the finest level decides."""
+    fields, _, _, record = paper_3d.judge(coarse_branch, 0)
+    levels = record["levels"]
+    ratios = [level["h_over_eps"] for level in levels]
+    assert len(levels) >= 2 and ratios[1] == pytest.approx(ratios[0] * 2 / 3, rel=1e-6)
+    assert ratios[0] > paper_3d.TRUSTED_H_OVER_EPS >= ratios[-1] - 1e-9
+    assert levels[-1]["resolved"] and fields["stable_3d"] == 1, record  # a near-sphere
+
+
+def test_a_re_check_beyond_the_node_budget_is_not_made_and_says_so(paper_3d, coarse_branch):
+    fields, _, _, record = paper_3d.judge(coarse_branch, 0, max_unknowns=100)
+    assert len(record["levels"]) == 1 and "--max-unknowns 100" in record["reason"]
+    assert fields["stable_3d"] in (1, 0, -2)
+
+
+def test_a_3d_check_beyond_the_node_budget_is_not_run_and_says_so(paper_3d, coarse_branch):
+    out = paper_3d.check_3d(coarse_branch, 0, max_nodes=1000)
+    assert out["stable_3d"] == -1 and "--max-3d-nodes 1000" in out["reason"]
+    assert out["nodes"] > 1000 and out["symmetry"][0] == "periodic"  # every cos(m theta) fits
+    assert "not run" in paper_3d.model_3d_text([{"check_3d": out}])
+
+
+@pytest.mark.slow
+def test_the_3d_check_of_a_near_sphere_says_stable(paper_3d, coarse_branch):
+    """The Cartesian model on the embedded state (29 624 nodes, 12 s to 42 s as the machine is loaded):
+    relaxed within 1% of the axisymmetric W, its lowest non-rigid eigenvalue 5.66 beyond twice
+    its gauge (the rigid motions' largest Rayleigh quotient, 0.42)."""
+    out = paper_3d.check_3d(coarse_branch, 0)
+    assert out["converged"] and abs(out["w_3d"] / out["w_2d"] - 1.0) < 0.02
+    assert out["stable_3d"] == 1 and out["morse"] == 0 and out["lowest"][0] > 2 * out["gauge"]
+
+
+def test_an_unresolved_verdict_soft_only_in_m0_says_so(paper_3d):
+    """A state by a fold: m = 0's lowest eigenvalue within two gauges of zero, every other
+    sector clear of it and positive: settled for every m >= 1, not for m = 0."""
+    level = {"gauge": 0.07, "lowest": {"0": 0.057, "1": 1.2, "2": 0.9, "3": 3.0, "4": 8.0}}
+    assert paper_3d.clear_sectors(level) == ([1, 2, 3, 4], [0])
+    text = paper_3d.verdict_text(-1, -2, -1, level)
+    assert text.startswith("unresolved in m = 0 only") and "m = 1..4" in text
+    soft_m2 = {"gauge": 0.07, "lowest": {"0": 0.057, "1": 1.2, "2": 0.1, "3": 3.0, "4": 8.0}}
+    assert paper_3d.verdict_text(-1, -2, -1, soft_m2) == "unresolved"
+    point = {"stable": -1, "stable_3d": -2, "levels": [level]}
+    assert paper_3d.unresolved_count([point, {**point, "levels": [soft_m2]}]) == "2 (1 in m = 0 only)"
