@@ -214,3 +214,48 @@ def _prescribed_v(points: dict, index: int, scene, beta: float) -> float:
     if "sharp_reduced_volume" in points and np.isfinite(points["sharp_reduced_volume"][index]):
         return float(points["sharp_reduced_volume"][index])
     return 6.0 * math.sqrt(math.pi) * float(scene.model.alpha) / beta ** 1.5
+
+
+class SharpCounterpart:
+    """The bridge with the estimator's interface (``analysis.sharp.SharpEstimator``):
+    ``counterpart(scene, problem, u, lam_area, previous)`` is the ``SharpResult`` of the sharp
+    counterpart of the state ``u`` of ``problem``, so that a driver can fill
+    ``sharp_reduced_energy`` from either (docs/sharp-model.md, "Which estimate fills
+    sharp_reduced_energy"). ``e_error`` is the change of e on 1.5 times the modes; ``v`` the
+    prescribed 6 sqrt(pi) alpha / beta^1.5 (exact: ``v_error`` 0); a point without a sharp
+    counterpart is refused with the bridge's reason. ``lam_area`` and ``previous`` are
+    accepted for the interface: the bridge starts from the level set, not from a chain."""
+
+    def __init__(self, settings: SharpenSettings = SharpenSettings()):
+        self.settings = settings
+
+    def __call__(self, scene, problem, u, lam_area: float = math.nan, previous=None):
+        import time
+
+        from vesicle.analysis.sharp import SharpResult, target_reduced_volume
+
+        start = time.perf_counter()
+        v = target_reduced_volume(problem)
+        if not math.isfinite(v):
+            return SharpResult(math.nan, math.nan, v, math.nan, "the area is free: the bridge needs "
+                               "the prescribed v", seconds=time.perf_counter() - start)
+        c0 = float(problem.c0) * math.sqrt(float(problem.beta) / (4.0 * math.pi))
+        found = sharpen_field(problem.grid, np.asarray(u).reshape(problem.grid.shape), v, c0,
+                              self.settings)
+        seconds = time.perf_counter() - start
+        if not found.found:
+            return SharpResult(math.nan, math.nan, v, math.nan, f"no sharp counterpart: {found.reason}",
+                               seconds=seconds)
+        return SharpResult(found.reduced_energy, truncation_error(found), v, 0.0, "", seconds=seconds)
+
+
+def truncation_error(found: Sharpened) -> float:
+    """|e on 1.5 times the modes - e| of a sharpened state (inf if that solve fails)."""
+    genus = found.genus
+    model = SharpModel(v=found.reduced_volume, c0=found.c0,
+                       settings=SharpSettings(genus=genus, modes=found.modes))
+    bigger, padded = refined(model, found.state, math.ceil(1.5 * found.modes))
+    result = bigger.solve(padded)
+    if not result.converged:
+        return math.inf
+    return abs(bigger.energy(result.state[:bigger.unknowns]) - found.reduced_energy)

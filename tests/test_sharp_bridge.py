@@ -1,0 +1,114 @@
+"""The bridge against the estimator (benchmarks/bench_sharp_bridge.py): the sharp families'
+reference states (models/sharp/families.py), the bridge behind the estimator's interface
+(analysis/sharp_counterpart.SharpCounterpart), and how the benchmark judges a point."""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib.util
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from vesicle.analysis.sharp import SharpResult, target_reduced_volume
+from vesicle.analysis.sharp_counterpart import SharpCounterpart
+from vesicle.continuation.start import solve_scene
+from vesicle.models.sharp import SharpModel, SharpSettings, seeds
+from vesicle.models.sharp.families import family_state
+from vesicle.scene.loader import load_scene
+
+BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
+
+
+def bench():
+    spec = importlib.util.spec_from_file_location("bench_sharp_bridge", BENCHMARKS / "bench_sharp_bridge.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_a_family_state_is_the_state_solved_from_its_own_seed():
+    """The prolate at v = 0.8 continued along the shipped branch and refined equals the one
+    solved from a spheroid at 48 modes; its stated error is the series' (tiny)."""
+    found = family_state("prolate", 0.8)
+    model = SharpModel(v=0.8, settings=SharpSettings(modes=48))
+    y = model.solve(model.start(seeds.spheroid(model, 0.8, "prolate"))).state
+    assert found.found and found.morse_index == 0
+    assert found.reduced_energy == pytest.approx(model.energy(y[:model.unknowns]), abs=1e-10)
+    assert found.energy_error < 1e-9
+
+
+def test_a_family_without_a_state_at_v_says_where_its_branch_ends():
+    past = family_state("stomatocyte", 0.668)
+    assert not past.found and math.isnan(past.reduced_energy)
+    assert "fold" in past.reason and "0.6608" in past.reason, past.reason
+    closed = family_state("torus", 0.96)
+    assert not closed.found and "limit" in closed.reason, closed.reason
+    below = family_state("stomatocyte", 0.6)  # just below the fold: found, stable
+    assert below.found and below.morse_index == 0 and below.neck_radius < 0.3
+
+
+@pytest.fixture(scope="module")
+def discocyte():
+    scene = load_scene("configs/tutorial.yaml", ["grid.m=32", "grid.n=32", "model.beta=5.6"])
+    return scene, solve_scene(scene)
+
+
+def test_the_counterpart_has_the_estimators_interface_and_the_familys_energy(discocyte):
+    """SharpCounterpart on a relaxed phase-field oblate (eps 0.08): a SharpResult at the
+    prescribed v, with the sharp oblate's e there and a tiny truncation error; the raw e of
+    the coarse phase field is far from it."""
+    scene, solved = discocyte
+    result = SharpCounterpart()(scene, solved.problem, solved.result.u, solved.result.area_multiplier)
+    assert isinstance(result, SharpResult) and result.ok, result.reason
+    v = target_reduced_volume(solved.problem)
+    assert result.v == pytest.approx(v, abs=1e-14) and result.v_error == 0.0
+    assert result.e == pytest.approx(family_state("oblate", v).reduced_energy, abs=1e-8)
+    assert result.e_error < 1e-8
+    assert abs(solved.diagnostics.reduced_energy - result.e) > 100 * result.e_error
+
+
+def test_the_counterpart_refuses_with_the_bridges_reason(discocyte):
+    """A free area has no prescribed v; a field with two membrane curves has no meridian."""
+    scene, solved = discocyte
+    free = dataclasses.replace(solved.problem, m_area=0.0)
+    refused = SharpCounterpart()(scene, free, solved.result.u)
+    assert not refused.ok and "area is free" in refused.reason and math.isnan(refused.e)
+    u = np.asarray(solved.result.u).reshape(solved.problem.grid.shape)
+    two = np.maximum(u, np.roll(u, u.shape[1] // 2, axis=1))  # a second body further up
+    shell = SharpCounterpart()(scene, solved.problem, two)
+    assert not shell.ok and "membrane curves" in shell.reason, shell.reason
+
+
+def row(**values):
+    base = dict(ref_e=2.0, est_e=2.001, est_error=0.002, est_reason="", bridge_found=True,
+                bridge_e=2.0)
+    return {**base, **values}
+
+
+def test_the_benchmark_judges_each_method_against_the_reference():
+    verdict = bench().verdict
+    assert verdict(row(), "est") == "right" and verdict(row(), "bridge") == "right"
+    assert verdict(row(est_error=5e-4), "est") == "off"
+    assert verdict(row(bridge_e=2.01), "bridge") == "off"  # another sharp state
+    assert verdict(row(est_reason="under-resolved", est_e=math.nan), "est") == "refused"
+    assert verdict(row(bridge_found=False, bridge_e=math.nan), "bridge") == "refused"
+    none = dict(ref_e=math.nan)
+    assert verdict(row(**none), "est") == "false"  # a confident number for a missing state
+    assert verdict(row(bridge_found=False, **none), "bridge") == "declined"
+
+
+def test_the_benchmark_maps_phase_field_shapes_to_sharp_families():
+    from vesicle.shapes.classify import ShapeClass
+
+    family = bench().reference_family
+    assert family(ShapeClass("torus", 1, 1, 0)) == "torus"
+    assert family(ShapeClass("bangle", 1, 1, 0)) == "torus"
+    assert family(ShapeClass("round-pot", 1, 0, 0)) == "stomatocyte"
+    assert family(ShapeClass("dimpled-disc", 1, 0, 0)) == "oblate"
+    assert family(ShapeClass("gourd", 1, 0, 0)) == "prolate"
+    assert family(ShapeClass("ball", 1, 0, 0, {"aspect": 0.9})) == "oblate"
+    assert family(ShapeClass("longan", 1, 0, 1)) is None
+    assert family(ShapeClass("twin-bubble", 2, 0, 0)) is None
