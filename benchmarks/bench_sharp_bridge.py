@@ -67,33 +67,70 @@ def sharp_v(alpha: float, beta: float) -> float:
     return 6.0 * math.sqrt(math.pi) * alpha / beta ** 1.5
 
 
-def reference_family(shape) -> str | None:
-    """The sharp family of a phase-field shape (ShapeClass), or None (no family carries it)."""
-    if shape.components == 1 and shape.cavities == 0 and shape.genus == 1:
+TWO_SPHERES = "two spheres"
+"""Two membranes (a longan, shell or pitomba: one inside the other; a twin bubble: side by
+side): their sharp ground state at c0 = 0 is two round spheres, e = 2 exactly (each closed
+surface has e >= 1, equality for a round sphere: Willmore), at any v < 1 nested and at
+1/sqrt 2 <= v <= 1 apart. The one-meridian sharp model carries neither."""
+
+
+def shape_key(shape) -> dict:
+    """What the reference needs of a ShapeClass (kept in the rows, so that --from re-derives)."""
+    return {"shape": shape.name, "components": shape.components, "genus": shape.genus,
+            "cavities": shape.cavities, "aspect": float(shape.descriptors.get("aspect", 1.0))}
+
+
+def reference_family(key: dict) -> str | None:
+    """The sharp family of a phase-field shape (``shape_key``), or None (no family carries it)."""
+    components, genus, cavities = key["components"], key["genus"], key["cavities"]
+    if components == 1 and cavities == 0 and genus == 1:
         return "torus"
-    if shape.components != 1 or shape.cavities or shape.genus:
+    if genus == 0 and ((components == 1 and cavities == 1) or (components == 2 and cavities == 0)):
+        return TWO_SPHERES
+    if components != 1 or cavities or genus:
         return None
-    if shape.name in ("cherry", "round-pot"):
+    name = key["shape"]
+    if name in ("cherry", "round-pot"):
         return "stomatocyte"
-    if shape.name == "gourd":
+    if name == "gourd":
         return "prolate"
-    if shape.name in ("pancake", "dimpled-disc"):
+    if name in ("pancake", "dimpled-disc"):
         return "oblate"
-    if shape.name == "ball":
-        return "oblate" if shape.descriptors.get("aspect", 1.0) < 1.0 else "prolate"
+    if name == "ball":
+        return "oblate" if key["aspect"] < 1.0 else "prolate"
     return None
 
 
-def reference(shape, v: float) -> dict:
+def reference(key: dict, v: float) -> dict:
     from vesicle.models.sharp.families import family_state
 
-    family = reference_family(shape)
+    family = reference_family(key)
     if family is None:
         return {"ref_family": "", "ref_e": math.nan, "ref_error": math.nan,
-                "ref_reason": f"no sharp family has the {shape.name}'s topology"}
+                "ref_reason": f"no sharp family has the {key['shape']}'s topology"}
+    if family == TWO_SPHERES:
+        apart = key["components"] == 2
+        if v >= 1.0 or (apart and v < 1.0 / math.sqrt(2.0)):
+            return {"ref_family": family, "ref_e": math.nan, "ref_error": math.nan,
+                    "ref_reason": f"no two spheres {'apart' if apart else 'nested'} at v = {v:.4f}"}
+        return {"ref_family": family, "ref_e": 2.0, "ref_error": 0.0, "ref_reason": ""}
     state = family_state(family, v)
     return {"ref_family": family, "ref_e": state.reduced_energy, "ref_error": state.energy_error,
             "ref_index": state.morse_index, "ref_modes": state.modes, "ref_reason": state.reason}
+
+
+def rereferenced(rows: list[dict]) -> list[dict]:
+    """The rows with their references computed again by this code (``--from`` with
+    ``--rereference``); rows written before shape_key was kept get it from the shape's name."""
+    names = {"longan": (1, 0, 1), "shell": (1, 0, 1), "pitomba": (1, 0, 1), "twin-bubble": (2, 0, 0)}
+    out = []
+    for row in rows:
+        if "components" not in row:
+            components, genus, cavities = names.get(row["shape"], (1, row["genus"], 0))
+            row = dict(row, components=components, cavities=cavities, aspect=row.get("aspect", 1.0))
+            row["genus"] = genus if row["shape"] in names else row["genus"]
+        out.append({**row, **reference(row, row["v"])})
+    return out
 
 
 def run_scene(family: str, config: str, overrides: list, max_points: int | None) -> list[dict]:
@@ -124,8 +161,8 @@ def run_scene(family: str, config: str, overrides: list, max_points: int | None)
         bridge = sharpen_field(frame, point.u, v, 0.0)
         bridge_seconds = time.perf_counter() - start
         res = resolution(*unfold(frame, point.u), problem.eps)
-        row = {"family": family, "beta": point.beta, "kind": record["kind"], "v": v,
-               "shape": point.shape.name, "genus": point.shape.genus,
+        key = shape_key(point.shape)
+        row = {"family": family, "beta": point.beta, "kind": record["kind"], "v": v, **key,
                "width_eps": res.width_eps, "thin": res.narrowest.phase if res.narrowest else "",
                "raw": point.diagnostics.reduced_energy, "plain_seconds": plain,
                "est_e": est.e, "est_error": est.e_error, "est_reason": est.reason,
@@ -134,7 +171,7 @@ def run_scene(family: str, config: str, overrides: list, max_points: int | None)
                "bridge_genus": bridge.genus, "bridge_index": bridge.morse_index,
                "bridge_distance": bridge.distance, "bridge_neck": bridge.neck_radius,
                "bridge_modes": bridge.modes, "bridge_seconds": bridge_seconds,
-               **reference(point.shape, v)}
+               **reference(key, v)}
         rows.append(row)
         print(line(row), flush=True)
         state["branch"] = (point.branch, record["leg"])
@@ -254,11 +291,16 @@ def main(argv=None) -> int:
     parser.add_argument("--quick", action="store_true", help=f"{QUICK_POINTS} points a family")
     parser.add_argument("--out", type=Path, help="write the points (JSON)")
     parser.add_argument("--from", dest="source", type=Path, help="read the points written before")
+    parser.add_argument("--rereference", action="store_true",
+                        help="with --from: compute the references again with this code")
     parser.add_argument("--doc", action="store_true", help="rewrite the table in docs/sharp-model.md")
     args = parser.parse_args(argv)
     load = os.getloadavg()
     if args.source:
         data = json.loads(args.source.read_text())
+        if args.rereference:
+            data["rows"] = rereferenced(data["rows"])
+            data["header"] += " References recomputed by `--from JSON --rereference`."
     else:
         rows = []
         for family in args.families:

@@ -44,8 +44,10 @@ def test_a_family_without_a_state_at_v_says_where_its_branch_ends():
     past = family_state("stomatocyte", 0.668)
     assert not past.found and math.isnan(past.reduced_energy)
     assert "fold" in past.reason and "0.6608" in past.reason, past.reason
-    closed = family_state("torus", 0.96)
-    assert not closed.found and "limit" in closed.reason, closed.reason
+    contact = family_state("oblate", 0.45)  # the discocyte's poles touch at v = 0.5027
+    assert not contact.found and "contact" in contact.reason, contact.reason
+    far = family_state("torus", 0.999)  # past the soft end (a limit shape) by more than 0.05
+    assert not far.found and "limit, extended by" in far.reason, far.reason
     below = family_state("stomatocyte", 0.6)  # just below the fold: found, stable
     assert below.found and below.morse_index == 0 and below.neck_radius < 0.3
 
@@ -103,12 +105,25 @@ def test_the_benchmark_judges_each_method_against_the_reference():
 def test_the_benchmark_maps_phase_field_shapes_to_sharp_families():
     from vesicle.shapes.classify import ShapeClass
 
-    family = bench().reference_family
-    assert family(ShapeClass("torus", 1, 1, 0)) == "torus"
-    assert family(ShapeClass("bangle", 1, 1, 0)) == "torus"
-    assert family(ShapeClass("round-pot", 1, 0, 0)) == "stomatocyte"
-    assert family(ShapeClass("dimpled-disc", 1, 0, 0)) == "oblate"
-    assert family(ShapeClass("gourd", 1, 0, 0)) == "prolate"
-    assert family(ShapeClass("ball", 1, 0, 0, {"aspect": 0.9})) == "oblate"
-    assert family(ShapeClass("longan", 1, 0, 1)) is None
-    assert family(ShapeClass("twin-bubble", 2, 0, 0)) is None
+    module = bench()
+
+    def family(*args):
+        return module.reference_family(module.shape_key(ShapeClass(*args)))
+
+    assert family("torus", 1, 1, 0) == "torus" and family("bangle", 1, 1, 0) == "torus"
+    assert family("round-pot", 1, 0, 0) == "stomatocyte"
+    assert family("dimpled-disc", 1, 0, 0) == "oblate" and family("gourd", 1, 0, 0) == "prolate"
+    assert family("ball", 1, 0, 0, {"aspect": 0.9}) == "oblate"
+    assert family("ball", 1, 0, 0, {"aspect": 1.1}) == "prolate"
+    assert family("longan", 1, 0, 1) == family("twin-bubble", 2, 0, 0) == module.TWO_SPHERES
+    assert family("unknown", 1, 0, 2) is None
+
+
+def test_two_membranes_have_the_two_spheres_energy_where_two_spheres_fit():
+    """Nested spheres reach any v < 1, spheres apart only v >= 1/sqrt 2 (area 4 pi in all)."""
+    module = bench()
+    nested = {"shape": "longan", "components": 1, "genus": 0, "cavities": 1, "aspect": 1.0}
+    apart = dict(nested, shape="twin-bubble", components=2, cavities=0)
+    assert module.reference(nested, 0.5)["ref_e"] == 2.0
+    assert module.reference(apart, 0.75)["ref_e"] == 2.0
+    assert math.isnan(module.reference(apart, 0.7)["ref_e"])

@@ -1,0 +1,310 @@
+#!/usr/bin/env python
+"""The paper's landscape in (v, e) with the sharp families beside the phase-field branches,
+and every phase-field jump of the landscape marked physics or artefact, with the reason
+(docs/bifurcation.md, "The sharp branches beside the phase-field ones").
+
+The sharp lines are the shipped scenes sharp-prolate, -oblate, -stomatocyte and -torus (c0 =
+0; models/sharp/families.py), drawn solid where their Morse index is 0 and dashed where it is
+not, with their ends (fold, branch point, contact, limit shape). The phase-field points are
+those of the natural Fig. 6 sweep's branch files (``vesicle sweep --config paper-fig6``),
+at their own (reduced_volume, reduced_energy): the pairing the raw e belongs to
+(docs/sharp.md, "Which v goes with which e").
+
+The jumps are the rows of docs/bifurcation.md's "Jump by jump" table (the arclength run's
+jumps with the natural driver's jump of the same scene beside them, and the natural jumps
+the arclength run did not reach). Where the natural sweep has the jump, both of its states
+are sharpened (analysis/sharp_counterpart.py) and the narrowest constriction of the state
+before it is measured (classify.resolution); ``judge`` turns that into the mark. An
+arclength-only jump (its states are not in the natural files) is judged by its v and shapes.
+
+    vesicle sweep --config configs/paper-fig6.yaml --workers 2 --out runs/paper-fig6
+    python benchmarks/sharp_landscape.py --runs runs/paper-fig6 --doc
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import re
+import sys
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO))
+sys.path.insert(0, str(REPO / "benchmarks"))
+
+from doctable import markdown_table, run_header, write_block  # noqa: E402
+
+DOC = REPO / "docs" / "bifurcation.md"
+IMAGE = REPO / "docs" / "img" / "sharp-landscape.png"
+FAMILIES = {"prolate": "tab:blue", "oblate": "tab:orange", "stomatocyte": "tab:green",
+            "torus": "tab:red"}
+RESOLVED_EPS = 4.0  # classify.RESOLVED_WIDTH: a constriction thinner than this is not resolved
+GRID_PHASE = 1e-4
+"""Relative scatter of e at h/eps = 2/3 that no smooth term follows (analysis.sharp.
+grid_phase_noise): a jump whose energy changes by less is within the grid's noise."""
+MATCH = 0.05  # a natural jump within this in beta of a table row is that row's jump
+
+
+def sharp_v(alpha: float, beta: float) -> float:
+    return 6.0 * math.sqrt(math.pi) * alpha / beta ** 1.5
+
+
+# ---------------------------------------------------------------------- the sharp lines
+def sharp_lines() -> dict[str, dict]:
+    from vesicle.models.sharp.families import family_branch
+
+    lines = {}
+    for name in FAMILIES:
+        branch = family_branch(name)
+        lines[name] = {"v": branch.column("reduced_volume"), "e": branch.column("reduced_energy"),
+                       "index": branch.column("morse_index"), "labels": list(branch.column("label"))}
+    return lines
+
+
+def family_end(name: str, label: str) -> float | None:
+    """The v of the first point of family ``name`` labelled ``label`` (fold, limit, ...)."""
+    from vesicle.models.sharp.families import family_branch
+
+    rows = family_branch(name).labelled(label)
+    return float(rows[0]["reduced_volume"]) if rows else None
+
+
+# -------------------------------------------------------------------------- the jumps
+def table_rows(doc: Path = DOC) -> list[dict]:
+    """The rows of the generated "Jump by jump" table of docs/bifurcation.md."""
+    text = doc.read_text()
+    block = text[text.index("<!-- generated:bifurcation-jumps -->"):
+                 text.index("<!-- /generated:bifurcation-jumps -->")]
+    rows = []
+    for line in block.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) != 6 or cells[0] in ("branch", "---"):
+            continue
+        branch, beta, source, shapes, energies, natural = cells
+        row = {"scene": branch, "beta": float(beta) if beta else math.nan, "from": source,
+               "shapes": shapes, "W": energies, "natural": natural}
+        found = re.search(r"at (\d+\.\d+)", natural)
+        row["natural_beta"] = float(found.group(1)) if found else math.nan
+        rows.append(row)
+    return rows
+
+
+def natural_jump(folder: Path, row: dict):
+    """The natural sweep's jump of ``row`` (its branch and record), or None."""
+    from vesicle.io.branch_reader import read_branch
+
+    path = folder / f"{row['scene']}.h5"
+    if not path.exists():
+        return None
+    branch = read_branch(path)
+    target = row["natural_beta"] if math.isfinite(row["natural_beta"]) else row["beta"]
+    best = None
+    for record in branch.jump_records("jump"):
+        gap = abs(record["beta_before"] - target)
+        if gap < MATCH and (best is None or gap < best[0]):
+            best = (gap, record)
+    return None if best is None else (branch, best[1])
+
+
+def sharpened(branch, index: int) -> dict:
+    from vesicle.analysis.sharp_counterpart import sharpen_point
+    from vesicle.models.phasefield.grid import unfold
+    from vesicle.shapes.classify import resolution
+
+    result = sharpen_point(branch, index)
+    res = resolution(*unfold(branch.grid, branch.phi(index)), branch.scene.model.eps)
+    return {**result.record(), "width_eps": res.width_eps,
+            "thin": res.narrowest.phase if res.narrowest else "",
+            "shape": str(branch.points["shape"][index]),
+            "raw_e": float(branch.points["reduced_energy"][index])}
+
+
+def examine(folder: Path, row: dict) -> dict:
+    """A table row with, where the natural sweep has its jump, both states sharpened."""
+    out = dict(row)
+    found = natural_jump(folder, row)
+    if found is None:
+        out["v"] = sharp_v(1.1, row["beta"])  # the paper's scenes all have alpha = 1.1
+        return out
+    branch, record = found
+    out.update(beta_natural=record["beta_before"], W_before=record["W_before"],
+               W_after=record["W_after"],
+               v=sharp_v(float(branch.scene.model.alpha), record["beta_before"]),
+               before=sharpened(branch, int(record["point_before"])),
+               after=sharpened(branch, int(record["point_after"])))
+    return out
+
+
+def family_of(shape: str, genus: int | None) -> str:
+    if genus == 1 or shape in ("torus", "bangle"):
+        return "torus"
+    return {"cherry": "stomatocyte", "round-pot": "stomatocyte", "gourd": "prolate",
+            "pancake": "oblate", "dimpled-disc": "oblate", "ball": "oblate"}.get(shape, "")
+
+
+def judge(jump: dict) -> tuple[str, str]:
+    """("physics" | "artefact", the reason) of one jump (see the module's text)."""
+    v = jump["v"]
+    if v > 1.0:
+        return "artefact", (f"v = {v:.4f} > 1: the prescribed area is below the sphere's, so no "
+                            "sharp vesicle exists there")
+    before = jump.get("before")
+    if before is None:
+        return _by_shapes(jump)
+    thin = "neck" if before["thin"] == "body" else "gap or hole"
+    width = (f"its narrowest {thin} is {before['width_eps']:.1f} eps"
+             if math.isfinite(before["width_eps"]) else "it has no constriction")
+    family = family_of(before["shape"], before["genus"])
+    if before["found"]:
+        if before["morse_index"] == 0:
+            return "artefact", (f"the sharp counterpart ({'genus 1' if before['genus'] else family}, "
+                                f"e {before['reduced_energy']:.4f}) is stable here (index 0): the "
+                                f"sharp model does not leave this branch at v = {v:.4f}; {width}")
+        return "physics", (f"the sharp counterpart is unstable here too (index "
+                           f"{before['morse_index']}); {width}")
+    reason = before["reason"]
+    if "fold" in reason:
+        fold = family_end(family, "fold") if family else None
+        where = f"folds at v = {fold:.5f}" if fold else "folds before this v"
+        return "physics", (f"the sharp {family or 'branch'} {where}, and the phase-field state is "
+                           f"past it: the jump is that fold, displaced by {v - fold:+.4f} in v"
+                           if fold else f"the sharp branch {where}: the jump is that fold, displaced")
+    if reason.startswith("topology"):
+        change = abs(jump["W_after"] - jump["W_before"]) / abs(jump["W_before"])
+        if math.isfinite(before["width_eps"]) and before["width_eps"] < RESOLVED_EPS:
+            return "artefact", (f"{reason.split('(')[0].strip()}; {width}, under the "
+                                f"{RESOLVED_EPS:g} eps the profile resolves")
+        if change < 10 * GRID_PHASE:
+            return "artefact", (f"{reason.split('(')[0].strip()}, and W changes by {change:.1e} of "
+                                f"itself, within ten times the grid-phase noise ({GRID_PHASE:g})")
+        return "artefact", f"no sharp counterpart: {reason.split('(')[0].strip()}; {width}"
+    return "artefact", f"no sharp state near it ({reason[:90]}); {width}"
+
+
+def _by_shapes(jump: dict) -> tuple[str, str]:
+    """An arclength-only jump: its states are not in the natural files."""
+    shapes = jump["shapes"]
+    if "unknown" in shapes:
+        return "artefact", ("not sharpened (arclength only, on an unstable part); the 'unknown' "
+                            "state is a body holding cavities of about 2 eps, below the resolution")
+    if "twin-bubble" in shapes or "pitomba" in shapes:
+        return "artefact", ("not sharpened (arclength only); a twin bubble's neck and a pitomba's "
+                            "inner membrane are the states the natural rows below show under the "
+                            "resolution or outside the one-meridian sharp model")
+    return "artefact", "not sharpened (arclength only); no rule applies"
+
+
+# ------------------------------------------------------------------------ the picture
+def phase_field_points(folder: Path) -> dict[str, dict]:
+    from vesicle.io.branch_reader import read_branch
+
+    points = {}
+    for path in sorted(folder.glob("*.h5")):
+        branch = read_branch(path)
+        p = branch.points
+        points[path.stem] = {"v": [float(x) for x in p["reduced_volume"]],
+                             "e": [float(x) for x in p["reduced_energy"]]}
+    return points
+
+
+def draw(lines: dict, points: dict, jumps: list[dict], path: Path) -> None:
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    fig, ax = plt.subplots(figsize=(9, 6.5))
+    markers = {"fold": "^", "branch-point": "D", "contact": "s", "limit": "X"}
+    for name, line in lines.items():
+        v, e, index = line["v"], line["e"], line["index"]
+        stable = np.where(index == 0, e, np.nan)
+        unstable = np.where(index != 0, e, np.nan)
+        ax.plot(v, stable, "-", color=FAMILIES[name], lw=2, label=f"sharp {name}")
+        ax.plot(v, unstable, "--", color=FAMILIES[name], lw=1.5)
+        for k, label in enumerate(line["labels"]):
+            if label in markers:
+                ax.plot(v[k], e[k], markers[label], color=FAMILIES[name], ms=8, mec="k")
+    greys = plt.cm.tab10(np.linspace(0, 1, max(len(points), 1)))
+    for colour, (name, p) in zip(greys, points.items()):
+        ax.plot(p["v"], p["e"], ".", ms=3, color=colour, alpha=0.6, label=f"phase field: {name}")
+    for jump in jumps:
+        if "before" in jump:
+            b, a = jump["before"], jump["after"]
+            ax.annotate("", xy=(_v_pf(jump, "after"), a["raw_e"]), xytext=(_v_pf(jump, "before"), b["raw_e"]),
+                        arrowprops={"arrowstyle": "->", "color": "k" if jump["mark"] == "physics" else "grey",
+                                    "lw": 1.0})
+    for label, marker in markers.items():
+        ax.plot([], [], marker, color="w", mec="k", label=f"sharp {label}")
+    ax.set_xlim(0.45, 1.05)
+    ax.set_ylim(0.9, 4.0)
+    ax.set_xlabel("reduced volume v (sharp lines: v; phase-field points: their reduced_volume)")
+    ax.set_ylabel("reduced energy e = W / 8 pi kappa")
+    ax.set_title("Sharp families (c0 = 0; dashed: Morse index > 0) and the natural Fig. 6 branches\n"
+                 "arrows: phase-field jumps (black: physics, grey: artefact)")
+    ax.legend(fontsize=7, ncol=2, loc="upper right")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _v_pf(jump: dict, side: str) -> float:
+    return jump[side + "_v_pf"]
+
+
+# ---------------------------------------------------------------------------- the block
+def block_rows(jumps: list[dict]) -> list[list[str]]:
+    rows = []
+    for j in jumps:
+        where = f"{j['beta']:.4f}" if math.isfinite(j["beta"]) else "(natural only)"
+        if "before" in j:
+            b, a = j["before"], j["after"]
+            sharp = (f"{b['reduced_energy']:.4f} -> " if b["found"] else "none -> ") + \
+                    (f"{a['reduced_energy']:.4f}" if a["found"] else "none")
+            natural = f"{j['beta_natural']:.4f}"
+        else:
+            sharp, natural = "-", "-"
+        rows.append([j["scene"], where, natural, j["shapes"] if "before" not in j else
+                     f"{j['before']['shape']} -> {j['after']['shape']}", f"{j['v']:.4f}", sharp,
+                     f"**{j['mark']}**", j["why"]])
+    return rows
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=Path, default=REPO / "runs" / "paper-fig6",
+                        help="the natural Fig. 6 sweep's folder of branch files")
+    parser.add_argument("--image", type=Path, default=IMAGE)
+    parser.add_argument("--doc", action="store_true", help="write the block into docs/bifurcation.md")
+    args = parser.parse_args(argv)
+    import matplotlib
+
+    matplotlib.use("Agg")  # a script may choose the backend; the library never does
+    load = os.getloadavg()
+    jumps = []
+    for row in table_rows():
+        jump = examine(args.runs, row)
+        if "before" in jump:
+            for side in ("before", "after"):
+                jump[side + "_v_pf"] = _reduced_volume(args.runs, jump, side)
+        jump["mark"], jump["why"] = judge(jump)
+        jumps.append(jump)
+        print(f"{row['scene']:<28} {row['beta']:.4f} {jump['mark']:<9} {jump['why']}", flush=True)
+    draw(sharp_lines(), phase_field_points(args.runs), jumps, args.image)
+    text = markdown_table(["branch", "arclength jump at beta", "natural jump at beta", "shapes",
+                           "v (prescribed)", "sharp e before -> after (bridge)", "mark", "why"],
+                          block_rows(jumps))
+    print(text)
+    if args.doc:
+        command = "python benchmarks/sharp_landscape.py --runs RUNS --doc"
+        write_block(DOC, "sharp-landscape", text, run_header(command, load))
+    return 0
+
+
+def _reduced_volume(folder: Path, jump: dict, side: str) -> float:
+    branch, record = natural_jump(folder, jump)
+    return float(branch.points["reduced_volume"][int(record[f"point_{side}"])])
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
