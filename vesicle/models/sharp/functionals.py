@@ -176,6 +176,9 @@ def reduce(k: Kinematics, local: Local, hessian: bool = True):
     if "r" in weighted:
         curl = -k.cos * (k.rho_map.T @ weighted["r"])
         hess[:n, :n] += (k.dp.T * curl) @ k.dp
+    # sum over field pairs of A_f^T diag(w d2_fg) A_g, gathered per f first: one product
+    # (modes x nodes x modes) per field instead of one per pair
+    gathered: dict = {}
     for (f, g), value in local.d2.items():
         wv = w * value
         if f == "L" and g == "L":
@@ -183,7 +186,17 @@ def reduce(k: Kinematics, local: Local, hessian: bool = True):
         elif g == "L":
             hess[:n, n] += da[f].T @ wv
         else:
-            block = (da[f].T * wv) @ da[g]
-            hess[:n, :n] += block if f == g else block + block.T
+            _gather(gathered, f, wv[:, None] * da[g])
+            if f != g:
+                _gather(gathered, g, wv[:, None] * da[f])
+    for f, columns in gathered.items():
+        hess[:n, :n] += da[f].T @ columns
     hess[n, :n] = hess[:n, n]
     return total, grad, hess
+
+
+def _gather(gathered: dict, name: str, columns: np.ndarray) -> None:
+    if name in gathered:
+        gathered[name] += columns
+    else:
+        gathered[name] = columns
