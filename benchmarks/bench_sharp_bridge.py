@@ -59,6 +59,7 @@ SCENES = {
                     CHERRY_AT_PAPER_EPS + ["model.beta=6.8", "continuation.legs=[{to: 6.75}]"]),
 }
 QUICK_POINTS = 2
+METHODS = {"est": "estimator", "bridge": "bridge", "fallback": "fallback"}
 RIGHT_BRANCH = 1e-6
 """A bridge value within this (relative) of the reference is the reference's state."""
 
@@ -191,6 +192,8 @@ def verdict(row: dict, method: str) -> str:
     bar: the estimator's stated one, the bridge's RIGHT_BRANCH), ``off`` (a value outside it),
     ``refused`` (no value though the family has a state), ``false`` (a value where the family
     has none), ``declined`` (no value, and none exists)."""
+    if method == "fallback":
+        return verdict(row, "est" if uses_estimator(row) else "bridge")
     has_ref = math.isfinite(row["ref_e"])
     if method == "est":
         value, bar = row["est_e"], row["est_error"]
@@ -203,6 +206,24 @@ def verdict(row: dict, method: str) -> str:
     if not has_ref:
         return "false"
     return "right" if abs(value - row["ref_e"]) <= bar else "off"
+
+
+def uses_estimator(row: dict) -> bool:
+    """Whether analysis.sharp_counterpart.SharpFallback hands this point to the estimator: the
+    bridge refused its topology (several membrane curves)."""
+    return not row["bridge_found"] and row["bridge_reason"].startswith("topology")
+
+
+def value(row: dict, method: str) -> float:
+    if method == "fallback":
+        method = "est" if uses_estimator(row) else "bridge"
+    return row[f"{method}_e"]
+
+
+def seconds(row: dict, method: str) -> float:
+    if method == "fallback":
+        return row["bridge_seconds"] + (row["est_seconds"] if uses_estimator(row) else 0.0)
+    return row[f"{method}_seconds"]
 
 
 def line(row: dict) -> str:
@@ -243,15 +264,17 @@ def summaries(rows: list[dict]) -> list[dict]:
         mine = [r for r in rows if family in ("all", r["family"])]
         entry = {"family": family, "points": len(mine),
                  "referenced": sum(math.isfinite(r["ref_e"]) for r in mine)}
-        for method in ("est", "bridge"):
+        for method in METHODS:
             verdicts = [verdict(r, method) for r in mine]
-            errors = [abs(relative(r[f"{method}_e"], r["ref_e"])) for r, v in zip(mine, verdicts)
+            errors = [abs(relative(value(r, method), r["ref_e"])) for r, v in zip(mine, verdicts)
                       if v in ("right", "off")]
             entry[method] = {k: verdicts.count(k) for k in ("right", "off", "refused", "false", "declined")}
             entry[method]["worst"] = max(errors, default=math.nan)
-            entry[method]["seconds"] = statistics.median(r[f"{method}_seconds"] for r in mine)
-            entry[method]["ratio"] = statistics.median(r[f"{method}_seconds"] / r["plain_seconds"]
-                                                       for r in mine)
+            entry[method]["seconds"] = statistics.median(seconds(r, method) for r in mine)
+            entry[method]["most"] = max(seconds(r, method) for r in mine)
+            entry[method]["ratio"] = statistics.median(seconds(r, method) / r["plain_seconds"] for r in mine)
+            entry[method]["total_ratio"] = (sum(seconds(r, method) for r in mine)
+                                            / sum(r["plain_seconds"] for r in mine))
         entry["plain_seconds"] = statistics.median(r["plain_seconds"] for r in mine)
         out.append(entry)
     return out
@@ -260,12 +283,13 @@ def summaries(rows: list[dict]) -> list[dict]:
 def summary_rows(found: list[dict]) -> list[list[str]]:
     table = []
     for s in found:
-        for method, name in (("est", "estimator"), ("bridge", "bridge")):
+        for method, name in METHODS.items():
             m = s[method]
             table.append([s["family"], name, f"{s['points']} ({s['referenced']})", str(m["right"]),
                           str(m["off"]), str(m["refused"]), str(m["false"]), str(m["declined"]),
                           "-" if not math.isfinite(m["worst"]) else f"{100 * m['worst']:.2g}%",
-                          f"{m['seconds']:.3g}", f"{s['plain_seconds']:.3g}", f"{m['ratio']:.3g}"])
+                          f"{m['seconds']:.3g} (max {m['most']:.3g})", f"{s['plain_seconds']:.3g}",
+                          f"{m['ratio']:.3g}", f"{m['total_ratio']:.3g}"])
     return table
 
 
@@ -273,7 +297,8 @@ def report(rows: list[dict]) -> str:
     found = summaries(rows)
     head = markdown_table(
         ["family", "method", "points (with a sharp state)", "right", "off", "refused", "false",
-         "declined", "worst error (right or off)", "s / point", "plain s / point", "x plain"],
+         "declined", "worst error (right or off)", "s / point (median, max)", "plain s / point",
+         "x plain (median)", "x plain (sums)"],
         summary_rows(found))
     body = markdown_table(
         ["family", "v", "phase-field shape", "narrowest (eps)", "raw e", "reference e",
@@ -282,7 +307,9 @@ def report(rows: list[dict]) -> str:
     return (head + "\n\nright: within the stated bar (the estimator's +-; the bridge's "
             f"{RIGHT_BRANCH:g}); off: a value outside it; refused: no value though a sharp state of "
             "the family exists; false: a value where none exists; declined: no value, rightly. "
-            "x plain: the median of (its seconds / the plain point's).\n\n" + body)
+            "fallback: the bridge, and the estimator where the bridge refuses a topology "
+            "(analysis.sharp_counterpart.SharpFallback). x plain: its seconds over the plain point's, the "
+            "median of the ratios and the ratio of the sums.\n\n" + body)
 
 
 def main(argv=None) -> int:

@@ -83,6 +83,8 @@ def table_rows(doc: Path = DOC) -> list[dict]:
         if len(cells) != 6 or cells[0] in ("branch", "---"):
             continue
         branch, beta, source, shapes, energies, natural = cells
+        if source == "no jump":  # a natural jump the arclength run did not reach
+            natural, shapes = shapes, re.sub(r"^\(natural: (.*) at .*$", r"\1", shapes)
         row = {"scene": branch, "beta": float(beta) if beta else math.nan, "from": source,
                "shapes": shapes, "W": energies, "natural": natural}
         found = re.search(r"at (\d+\.\d+)", natural)
@@ -101,7 +103,7 @@ def natural_jump(folder: Path, row: dict):
     branch = read_branch(path)
     target = row["natural_beta"] if math.isfinite(row["natural_beta"]) else row["beta"]
     best = None
-    for record in branch.jump_records("jump"):
+    for record in branch.jump_records():  # a jump, or a change the natural driver found continuous
         gap = abs(record["beta_before"] - target)
         if gap < MATCH and (best is None or gap < best[0]):
             best = (gap, record)
@@ -122,19 +124,46 @@ def sharpened(branch, index: int) -> dict:
 
 
 def examine(folder: Path, row: dict) -> dict:
-    """A table row with, where the natural sweep has its jump, both states sharpened."""
+    """A table row with, where the natural sweep has its jump, both states sharpened; for an
+    arclength-only jump, the natural branch's nearest point of the same shape (within MATCH
+    in beta) stands in for the state before it (``proxy``)."""
     out = dict(row)
+    beta = row["beta"] if math.isfinite(row["beta"]) else row["natural_beta"]
+    out["v"] = sharp_v(1.1, beta)  # the paper's scenes all have alpha = 1.1
     found = natural_jump(folder, row)
-    if found is None:
-        out["v"] = sharp_v(1.1, row["beta"])  # the paper's scenes all have alpha = 1.1
+    if found is not None:
+        branch, record = found
+        out.update(beta_natural=record["beta_before"], W_before=record["W_before"],
+                   W_after=record["W_after"],
+                   v=sharp_v(float(branch.scene.model.alpha), record["beta_before"]),
+                   before=sharpened(branch, int(record["point_before"])),
+                   after=sharpened(branch, int(record["point_after"])))
+        for side in ("before", "after"):
+            out[side + "_v_pf"] = float(branch.points["reduced_volume"][int(record[f"point_{side}"])])
         return out
-    branch, record = found
-    out.update(beta_natural=record["beta_before"], W_before=record["W_before"],
-               W_after=record["W_after"],
-               v=sharp_v(float(branch.scene.model.alpha), record["beta_before"]),
-               before=sharpened(branch, int(record["point_before"])),
-               after=sharpened(branch, int(record["point_after"])))
+    proxy = _nearest_of_shape(folder, row, beta)
+    if proxy is not None:
+        branch, index = proxy
+        energies = [float(w) for w in re.findall(r"\d+\.\d+", row["W"])]
+        out.update(proxy_beta=float(branch.points["beta"][index]), before=sharpened(branch, index),
+                   W_before=energies[0] if energies else math.nan,
+                   W_after=energies[-1] if energies else math.nan)
     return out
+
+
+def _nearest_of_shape(folder: Path, row: dict, beta: float):
+    from vesicle.io.branch_reader import read_branch
+
+    path = folder / f"{row['scene']}.h5"
+    if not path.exists() or not math.isfinite(beta):
+        return None
+    branch = read_branch(path)
+    shape = row["shapes"].split(" -> ")[0].strip()
+    best = None
+    for index, (b, name) in enumerate(zip(branch.points["beta"], branch.points["shape"])):
+        if str(name) == shape and abs(b - beta) < MATCH and (best is None or abs(b - beta) < best[0]):
+            best = (abs(b - beta), index)
+    return None if best is None else (branch, best[1])
 
 
 def family_of(shape: str, genus: int | None) -> str:
@@ -145,7 +174,12 @@ def family_of(shape: str, genus: int | None) -> str:
 
 
 def judge(jump: dict) -> tuple[str, str]:
-    """("physics" | "artefact", the reason) of one jump (see the module's text)."""
+    """("physics" | "artefact" | "not judged", the reason) of one jump (see the module's
+    text): past the sphere (v > 1) no sharp vesicle exists; a stable sharp counterpart of the
+    state before means the sharp model stays on that branch (artefact); an unstable one, or a
+    sharp fold passed on the way to it, means the sharp model leaves it too (physics); no
+    counterpart for the topology is an artefact when a constriction is under the resolution
+    or the step in W is within the grid's noise."""
     v = jump["v"]
     if v > 1.0:
         return "artefact", (f"v = {v:.4f} > 1: the prescribed area is below the sphere's, so no "
@@ -153,10 +187,12 @@ def judge(jump: dict) -> tuple[str, str]:
     before = jump.get("before")
     if before is None:
         return _by_shapes(jump)
-    thin = "neck" if before["thin"] == "body" else "gap or hole"
+    thin = "neck or wall" if before["thin"] == "body" else "gap, mouth or hole"
     width = (f"its narrowest {thin} is {before['width_eps']:.1f} eps"
              if math.isfinite(before["width_eps"]) else "it has no constriction")
     family = family_of(before["shape"], before["genus"])
+    if "proxy_beta" in jump:
+        width += f" (judged on the natural branch's {before['shape']} at beta {jump['proxy_beta']:.4f})"
     if before["found"]:
         if before["morse_index"] == 0:
             return "artefact", (f"the sharp counterpart ({'genus 1' if before['genus'] else family}, "
@@ -184,16 +220,10 @@ def judge(jump: dict) -> tuple[str, str]:
 
 
 def _by_shapes(jump: dict) -> tuple[str, str]:
-    """An arclength-only jump: its states are not in the natural files."""
-    shapes = jump["shapes"]
-    if "unknown" in shapes:
-        return "artefact", ("not sharpened (arclength only, on an unstable part); the 'unknown' "
-                            "state is a body holding cavities of about 2 eps, below the resolution")
-    if "twin-bubble" in shapes or "pitomba" in shapes:
-        return "artefact", ("not sharpened (arclength only); a twin bubble's neck and a pitomba's "
-                            "inner membrane are the states the natural rows below show under the "
-                            "resolution or outside the one-meridian sharp model")
-    return "artefact", "not sharpened (arclength only); no rule applies"
+    """A jump with no state in the natural files (arclength only, and no natural point of
+    its shape near it): not judged, rather than judged by its name."""
+    return "not judged", ("no state of it in the natural files (an arclength-only jump, and no "
+                          f"natural {jump['shapes'].split(' -> ')[0]} within {MATCH} in beta)")
 
 
 # ------------------------------------------------------------------------ the picture
@@ -228,7 +258,7 @@ def draw(lines: dict, points: dict, jumps: list[dict], path: Path) -> None:
     for colour, (name, p) in zip(greys, points.items()):
         ax.plot(p["v"], p["e"], ".", ms=3, color=colour, alpha=0.6, label=f"phase field: {name}")
     for jump in jumps:
-        if "before" in jump:
+        if "after" in jump:
             b, a = jump["before"], jump["after"]
             ax.annotate("", xy=(_v_pf(jump, "after"), a["raw_e"]), xytext=(_v_pf(jump, "before"), b["raw_e"]),
                         arrowprops={"arrowstyle": "->", "color": "k" if jump["mark"] == "physics" else "grey",
@@ -284,9 +314,6 @@ def main(argv=None) -> int:
     jumps = []
     for row in table_rows():
         jump = examine(args.runs, row)
-        if "before" in jump:
-            for side in ("before", "after"):
-                jump[side + "_v_pf"] = _reduced_volume(args.runs, jump, side)
         jump["mark"], jump["why"] = judge(jump)
         jumps.append(jump)
         print(f"{row['scene']:<28} {row['beta']:.4f} {jump['mark']:<9} {jump['why']}", flush=True)
@@ -299,11 +326,6 @@ def main(argv=None) -> int:
         command = "python benchmarks/sharp_landscape.py --runs RUNS --doc"
         write_block(DOC, "sharp-landscape", text, run_header(command, load))
     return 0
-
-
-def _reduced_volume(folder: Path, jump: dict, side: str) -> float:
-    branch, record = natural_jump(folder, jump)
-    return float(branch.points["reduced_volume"][int(record[f"point_{side}"])])
 
 
 if __name__ == "__main__":

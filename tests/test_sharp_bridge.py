@@ -127,3 +127,32 @@ def test_two_membranes_have_the_two_spheres_energy_where_two_spheres_fit():
     assert module.reference(nested, 0.5)["ref_e"] == 2.0
     assert module.reference(apart, 0.75)["ref_e"] == 2.0
     assert math.isnan(module.reference(apart, 0.7)["ref_e"])
+
+
+def test_the_fallback_asks_the_estimator_only_where_the_bridge_cannot_carry_the_topology(discocyte):
+    from vesicle.analysis.sharp_counterpart import SharpFallback
+
+    scene, solved = discocyte
+    calls = []
+
+    def estimator(scene, problem, u, lam_area, previous):
+        calls.append(previous)
+        return SharpResult(2.0, 1e-3, 0.5, 0.0, "")
+
+    fallback = SharpFallback(estimator=estimator)
+    one = fallback(scene, solved.problem, solved.result.u, solved.result.area_multiplier)
+    assert one.ok and not calls and one.e < 2.0  # the bridge's sharp oblate
+    u = np.asarray(solved.result.u).reshape(solved.problem.grid.shape)
+    two = np.maximum(u, np.roll(u, u.shape[1] // 2, axis=1))
+    other = fallback(scene, solved.problem, two, solved.result.area_multiplier, one)
+    assert other.e == 2.0 and calls == [None]  # the bridge's result is no warm chain
+
+
+def test_a_prescribed_v_above_one_has_no_sharp_vesicle(discocyte):
+    """A phase-field ball whose area is below the sphere's (v > 1, the Fig. 6 sweep's balls
+    near beta 5.03) is refused with the reason, not an error from the continuation."""
+    from vesicle.analysis.sharp_counterpart import sharpen_field
+
+    scene, solved = discocyte
+    result = sharpen_field(solved.problem.grid, solved.result.u, 1.01, 0.0)
+    assert not result.found and "above 1" in result.reason, result.reason

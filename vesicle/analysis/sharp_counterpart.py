@@ -88,8 +88,12 @@ def sharpen_field(grid, phi: np.ndarray, v: float, c0: float,
     reduced spontaneous curvature c0 (see the module's text)."""
     from vesicle.shapes.surface import meridians
 
-    curves = meridians(grid, phi)
     base = {"reduced_volume": float(v), "c0": float(c0)}
+    if not 0.0 < v <= 1.0:  # the continuation to it would leave the model's domain
+        return Sharpened(False, f"no sharp vesicle at v = {v:.6f}: the prescribed area is below "
+                                "the sphere's (v above 1)" if v > 1.0 else f"v = {v}: not a reduced volume",
+                         None, **base)
+    curves = meridians(grid, phi)
     if len(curves) != 1:
         return Sharpened(False, f"topology: {len(curves)} membrane curves in the meridian plane (the "
                                 "sharp meridian is one curve: a shell or a vesicle inside a vesicle "
@@ -247,6 +251,31 @@ class SharpCounterpart:
             return SharpResult(math.nan, math.nan, v, math.nan, f"no sharp counterpart: {found.reason}",
                                seconds=seconds)
         return SharpResult(found.reduced_energy, truncation_error(found), v, 0.0, "", seconds=seconds)
+
+
+TOPOLOGY = "no sharp counterpart: topology"
+"""How SharpCounterpart's refusal of several membrane curves begins."""
+
+
+class SharpFallback:
+    """The bridge, and the eps-extrapolation estimator where the bridge refuses a topology it
+    cannot carry (several membrane curves: a shell, a longan, twin bubbles, whose sharp limit
+    as separate membranes the estimator does reach): the default that the point-by-point
+    comparison chose (docs/sharp-model.md, "Which estimate fills sharp_reduced_energy").
+    ``previous`` is handed to the estimator (its warm chain) when it was the estimator's."""
+
+    def __init__(self, bridge: SharpCounterpart | None = None, estimator=None):
+        from vesicle.analysis.sharp import SharpEstimator
+
+        self.bridge = bridge or SharpCounterpart()
+        self.estimator = estimator or SharpEstimator()
+
+    def __call__(self, scene, problem, u, lam_area: float, previous=None):
+        result = self.bridge(scene, problem, u, lam_area)
+        if not result.reason.startswith(TOPOLOGY):
+            return result
+        warm = previous if previous is not None and previous.solves else None
+        return self.estimator(scene, problem, u, lam_area, warm)
 
 
 def truncation_error(found: Sharpened) -> float:
