@@ -287,16 +287,20 @@ def block_rows(jumps: list[dict]) -> list[list[str]]:
     rows = []
     for j in jumps:
         where = f"{j['beta']:.4f}" if math.isfinite(j["beta"]) else "(natural only)"
+        natural = f"{j['beta_natural']:.4f}" if "beta_natural" in j else "-"
+        shapes = j["shapes"]
+        sharp = "-"
         if "before" in j:
-            b, a = j["before"], j["after"]
-            sharp = (f"{b['reduced_energy']:.4f} -> " if b["found"] else "none -> ") + \
-                    (f"{a['reduced_energy']:.4f}" if a["found"] else "none")
-            natural = f"{j['beta_natural']:.4f}"
-        else:
-            sharp, natural = "-", "-"
-        rows.append([j["scene"], where, natural, j["shapes"] if "before" not in j else
-                     f"{j['before']['shape']} -> {j['after']['shape']}", f"{j['v']:.4f}", sharp,
-                     f"**{j['mark']}**", j["why"]])
+            b = j["before"]
+            sharp = f"{b['reduced_energy']:.4f}" if b["found"] else "none"
+            if "after" in j:
+                a = j["after"]
+                shapes = f"{b['shape']} -> {a['shape']}"
+                sharp += f" -> {a['reduced_energy']:.4f}" if a["found"] else " -> none"
+            else:
+                sharp += f" (at beta {j['proxy_beta']:.4f})"
+        rows.append([j["scene"], where, natural, shapes, f"{j['v']:.4f}", sharp, f"**{j['mark']}**",
+                     j["why"]])
     return rows
 
 
@@ -316,7 +320,7 @@ def main(argv=None) -> int:
         jump = examine(args.runs, row)
         jump["mark"], jump["why"] = judge(jump)
         jumps.append(jump)
-        print(f"{row['scene']:<28} {row['beta']:.4f} {jump['mark']:<9} {jump['why']}", flush=True)
+        print(f"{row['scene']:<28} {jump['v']:.4f} {jump['mark']:<9} {jump['why']}", flush=True)
     draw(sharp_lines(), phase_field_points(args.runs), jumps, args.image)
     text = markdown_table(["branch", "arclength jump at beta", "natural jump at beta", "shapes",
                            "v (prescribed)", "sharp e before -> after (bridge)", "mark", "why"],

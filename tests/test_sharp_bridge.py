@@ -156,3 +156,12 @@ def test_a_prescribed_v_above_one_has_no_sharp_vesicle(discocyte):
     scene, solved = discocyte
     result = sharpen_field(solved.problem.grid, solved.result.u, 1.01, 0.0)
     assert not result.found and "above 1" in result.reason, result.reason
+
+
+def test_a_family_state_asked_twice_at_the_same_v_is_found_twice():
+    """The second call starts from the first's state (the cache), one ulp away: a phase-field
+    window visits one beta from both sides, and its v differs in the last bit."""
+    v = 0.7654321
+    first, second = family_state("oblate", v), family_state("oblate", float(np.nextafter(v, 1.0)))
+    assert first.found and second.found, second.reason
+    assert second.reduced_energy == pytest.approx(first.reduced_energy, abs=1e-12)

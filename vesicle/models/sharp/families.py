@@ -133,7 +133,7 @@ def continued(model: SharpModel, y: np.ndarray, start: float, end: float, step: 
     v, h = start, step
     direction = 1.0 if end > start else -1.0
     model = model.with_parameters(v=start)
-    while direction * (end - v) > 1e-15:
+    while direction * (end - v) > 0.0:  # the last step lands on end exactly
         trial = end if direction * (end - v) <= h else v + direction * h
         quick = dataclasses.replace(model, v=trial, settings=dataclasses.replace(model.settings, max_newton=10))
         result = quick.solve(y)
