@@ -243,7 +243,7 @@ def draw(lines: dict, points: dict, jumps: list[dict], path: Path) -> None:
     import matplotlib.pyplot as plt
     import numpy as np
 
-    fig, ax = plt.subplots(figsize=(9, 6.5))
+    fig, ax = plt.subplots(figsize=(12, 6.5))
     markers = {"fold": "^", "branch-point": "D", "contact": "s", "limit": "X"}
     for name, line in lines.items():
         v, e, index = line["v"], line["e"], line["index"]
@@ -254,7 +254,7 @@ def draw(lines: dict, points: dict, jumps: list[dict], path: Path) -> None:
         for k, label in enumerate(line["labels"]):
             if label in markers:
                 ax.plot(v[k], e[k], markers[label], color=FAMILIES[name], ms=8, mec="k")
-    greys = plt.cm.tab10(np.linspace(0, 1, max(len(points), 1)))
+    greys = plt.cm.Dark2(np.linspace(0, 1, max(len(points), 1)))  # apart from the lines' tab10
     for colour, (name, p) in zip(greys, points.items()):
         ax.plot(p["v"], p["e"], ".", ms=3, color=colour, alpha=0.6, label=f"phase field: {name}")
     for jump in jumps:
@@ -265,13 +265,13 @@ def draw(lines: dict, points: dict, jumps: list[dict], path: Path) -> None:
                                     "lw": 1.0})
     for label, marker in markers.items():
         ax.plot([], [], marker, color="w", mec="k", label=f"sharp {label}")
-    ax.set_xlim(0.45, 1.05)
-    ax.set_ylim(0.9, 4.0)
+    ax.set_xlim(0.4, 1.05)
+    ax.set_ylim(0.9, 3.6)
     ax.set_xlabel("reduced volume v (sharp lines: v; phase-field points: their reduced_volume)")
     ax.set_ylabel("reduced energy e = W / 8 pi kappa")
     ax.set_title("Sharp families (c0 = 0; dashed: Morse index > 0) and the natural Fig. 6 branches\n"
                  "arrows: phase-field jumps (black: physics, grey: artefact)")
-    ax.legend(fontsize=7, ncol=2, loc="upper right")
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
