@@ -189,8 +189,12 @@ def reduce(k: Kinematics, local: Local, hessian: bool = True):
             _gather(gathered, f, wv[:, None] * da[g])
             if f != g:
                 _gather(gathered, g, wv[:, None] * da[f])
+    pairs = np.zeros((n, n))
     for f, columns in gathered.items():
-        hess[:n, :n] += da[f].T @ columns
+        pairs += da[f].T @ columns
+    # symmetric to the last bit, as the pairwise sum was: the inertia and the null vectors at
+    # a branch point (where K is singular) see a round-off asymmetry
+    hess[:n, :n] += 0.5 * (pairs + pairs.T)
     hess[n, :n] = hess[:n, n]
     return total, grad, hess
 
