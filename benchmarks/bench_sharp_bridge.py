@@ -312,16 +312,42 @@ def report(rows: list[dict]) -> str:
             "median of the ratios and the ratio of the sums.\n\n" + body)
 
 
+def cold(config: str, beta: float) -> None:
+    """One point solved afresh and estimated without a warm chain, against its reference (the
+    check that found the warm chain behind the prolates' errors near the sphere)."""
+    import vesicle
+    from vesicle.analysis.sharp import SharpEstimator
+    from vesicle.continuation.start import solve_scene
+    from vesicle.models.phasefield.grid import unfold
+    from vesicle.shapes.classify import classify
+
+    scene = vesicle.load_scene(config, [f"model.beta={beta}"])
+    solved = solve_scene(scene)
+    est = SharpEstimator()(scene, solved.problem, solved.result.u, solved.result.area_multiplier)
+    key = shape_key(classify(*unfold(solved.problem.grid, solved.result.u)))
+    ref = reference(key, est.v)
+    print(f"{config} beta {beta}: v {est.v:.6f} {key['shape']} estimator {est.e:.6f} +- "
+          f"{est.e_error:.1e} (cold) reference {ref['ref_e']:.6f} ({ref['ref_family']}) "
+          f"error {100 * relative(est.e, ref['ref_e']):+.3f}%")
+    for s in est.solves:
+        print(f"  eps {s.eps:.4f} h {s.h:.4f} grid {s.grid} corrected e {s.e:.6f} {s.shape}")
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--families", nargs="*", default=list(SCENES), choices=list(SCENES))
     parser.add_argument("--quick", action="store_true", help=f"{QUICK_POINTS} points a family")
     parser.add_argument("--out", type=Path, help="write the points (JSON)")
     parser.add_argument("--from", dest="source", type=Path, help="read the points written before")
+    parser.add_argument("--cold", nargs=2, metavar=("CONFIG", "BETA"),
+                        help="only: one point of CONFIG at BETA, estimated without a warm chain")
     parser.add_argument("--rereference", action="store_true",
                         help="with --from: compute the references again with this code")
     parser.add_argument("--doc", action="store_true", help="rewrite the table in docs/sharp-model.md")
     args = parser.parse_args(argv)
+    if args.cold:
+        cold(args.cold[0], float(args.cold[1]))
+        return 0
     load = os.getloadavg()
     if args.source:
         data = json.loads(args.source.read_text())
