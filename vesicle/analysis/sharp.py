@@ -363,6 +363,13 @@ def _refused(reason: str, start: float, solves=(), newton: int = 0, v=math.nan) 
                        seconds=time.perf_counter() - start, newton_steps=newton)
 
 
+LOOSE_BOX = 2.0
+"""A previous point's box is kept while the body fits it with half the margin and has at most
+this many margins of free space on every side: a body that shrank (a gourd shortening into a
+ball near the sphere) gets a fitted box again. On a box fitted to the gourd of beta 6.5 the
+extra solves of the near-spherical gourd at beta 5.25 missed their volume by 7e-5 in v and
+the estimate was 1.7% high (benchmarks/bench_sharp_bridge.py; docs/sharp-model.md)."""
+
 EXTRA_DT = 1e-2
 """First flow step of the extra solves (the scene's is for seeds): they start near an
 equilibrium, and when plain Newton stalls a flow from dt = 1e-4 doubles a dozen times first."""
@@ -442,7 +449,8 @@ class SharpEstimator:
     # ------------------------------------------------------------------------- one solve
     def _grid(self, problem, u, eps, h, before: Warm | None):
         """The previous point's box for this design point while the body still fits it with
-        half the margin (so that its state warm-starts this one), else a new fitted box.
+        half the margin and not more than LOOSE_BOX margins (so that its state warm-starts
+        this one), else a new fitted box.
         Returns (grid, z of its mirror plane or pinned centroid, whether it is the old one)."""
         if before is not None and math.isclose(before.grid.h, h, rel_tol=1e-12):
             extent = zero_extent(problem.grid, u)
@@ -450,14 +458,18 @@ class SharpEstimator:
             if extent is not None:
                 r_top, z_low, z_high = extent
                 centre = 0.0 if problem.grid.mirror else centroid(problem.grid, u)
+                loose = LOOSE_BOX * self.design.margin * eps  # more free space: refit
                 if grid.mirror:
-                    fits = (r_top + pad <= grid.r_max and z_high - centre + pad <= grid.z_length
-                            and centre - z_low + pad <= grid.z_length
+                    reach = max(z_high - centre, centre - z_low)
+                    fits = (r_top + pad <= grid.r_max and reach + pad <= grid.z_length
                             and abs(centre - before.mirror_z) < 0.5 * h)
+                    snug = r_top + loose >= grid.r_max and reach + loose >= grid.z_length
                 else:
                     fits = (r_top + pad <= grid.r_max and z_low - pad >= grid.z[0]
                             and z_high + pad <= grid.z[-1])
-                if fits:
+                    snug = (r_top + loose >= grid.r_max and z_low - loose <= grid.z[0]
+                            and z_high + loose >= grid.z[-1])
+                if fits and snug:
                     return grid, before.mirror_z, True
         grid, centre = fitted_grid(problem, u, eps, h, self.design.margin)
         return grid, centre, False
