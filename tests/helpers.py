@@ -193,3 +193,37 @@ def optimal_energy_slopes(problem: Problem, u: np.ndarray, settings, rel_step: f
         slopes[name] = ((ends[0].total - ends[1].total) / (2 * step),
                         (ends[0].bending - ends[1].bending) / (2 * step))
     return slopes
+
+
+BALL_RADIUS, BALL_CENTRE = 0.5, 0.8
+"""The tanh ball of the synthetic 3D branch files (tests/test_plot_3d.py, test_paper_3d.py)."""
+
+
+def tanh_ball(grid: Grid, eps: float) -> np.ndarray:
+    rho = np.hypot(grid.r[:, None], grid.z[None, :] - BALL_CENTRE)
+    return np.tanh((BALL_RADIUS - rho) / (math.sqrt(2.0) * eps))
+
+
+def translation_field(grid: Grid, eps: float) -> np.ndarray:
+    """-d phi/dr of ``tanh_ball``: the m = 1 field of a rigid translation along +x."""
+    rho = np.maximum(np.hypot(grid.r[:, None], grid.z[None, :] - BALL_CENTRE), 1e-12)
+    s = 1.0 / (math.sqrt(2.0) * eps)
+    return s / np.cosh(s * (BALL_RADIUS - rho)) ** 2 * grid.r[:, None] / rho
+
+
+def tiny_branch_file(folder: Path) -> Path:
+    """A real two-point branch file of a near-sphere (natural continuation at h/eps = 0.67,
+    no stored modes), written by ``vesicle continue`` through click's runner in about 2 s."""
+    import yaml
+    from click.testing import CliRunner
+
+    from vesicle.cli import main as vesicle_cli
+
+    scene = {"name": "tiny", "domain": {"r_max": 1.6, "z_length": 1.6}, "grid": {"m": 24, "n": 24},
+             "model": {"eps": 0.1, "beta": 5.9}, "seed": {"shape": "spheroid"},
+             "continuation": {"legs": [{"to": 5.95}], "step": 0.05, "stability": "none"}}
+    (folder / "tiny.yaml").write_text(yaml.safe_dump(scene))
+    result = CliRunner().invoke(vesicle_cli, ["continue", "--config", str(folder / "tiny.yaml"),
+                                              "--out", str(folder), "-q"])
+    assert result.exit_code == 0, result.output
+    return folder / "tiny.h5"

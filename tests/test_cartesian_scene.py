@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from helpers import tiny_branch_file
 
 from vesicle.cli.cartesian import main
 from vesicle.continuation.cartesian_start import build, load_scene, relax_scene
@@ -119,22 +120,8 @@ def test_a_mode_the_branch_does_not_store_is_refused_naming_mode(capsys, monkeyp
 
 @pytest.fixture(scope="module")
 def branch_file(tmp_path_factory):
-    """A real two-point branch file (natural continuation of a coarse scene: no stored modes),
-    written by ``vesicle continue`` through click's runner in 2 s."""
-    import yaml
-    from click.testing import CliRunner
-
-    from vesicle.cli import main as vesicle
-
-    folder = tmp_path_factory.mktemp("branch")
-    scene = {"name": "tiny", "domain": {"r_max": 1.6, "z_length": 1.6}, "grid": {"m": 24, "n": 24},
-             "model": {"eps": 0.1, "beta": 5.9}, "seed": {"shape": "spheroid"},
-             "continuation": {"legs": [{"to": 5.95}], "step": 0.05, "stability": "none"}}
-    (folder / "tiny.yaml").write_text(yaml.safe_dump(scene))
-    result = CliRunner().invoke(vesicle, ["continue", "--config", str(folder / "tiny.yaml"),
-                                          "--out", str(folder), "-q"])
-    assert result.exit_code == 0, result.output
-    return folder / "tiny.h5"
+    """A real two-point branch file (natural continuation of a coarse scene: no stored modes)."""
+    return tiny_branch_file(tmp_path_factory.mktemp("branch"))
 
 
 def test_a_mode_a_real_branch_file_does_not_store_is_refused_naming_mode(capsys, branch_file):

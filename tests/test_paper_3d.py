@@ -6,18 +6,15 @@ from __future__ import annotations
 
 import importlib.util
 import json
-import math
 
 import numpy as np
 import pytest
-from helpers import REPO, scene_data
+from helpers import BALL_CENTRE, REPO, scene_data, tanh_ball, tiny_branch_file, translation_field
 
 from vesicle.continuation.start import grid_for
 from vesicle.io.branch_writer import BranchWriter
 from vesicle.io.schema import POINTS
 from vesicle.scene.loader import load_scene
-
-RADIUS, Z_CENTRE = 0.5, 0.8
 
 
 @pytest.fixture(scope="module")
@@ -26,18 +23,6 @@ def paper_3d():
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
-
-
-def ball(grid, eps: float) -> np.ndarray:
-    rho = np.hypot(grid.r[:, None], grid.z[None, :] - Z_CENTRE)
-    return np.tanh((RADIUS - rho) / (math.sqrt(2.0) * eps))
-
-
-def translation_field(grid, eps: float) -> np.ndarray:
-    """-d phi/dr of ``ball``: the m = 1 field of a rigid translation along +x."""
-    rho = np.maximum(np.hypot(grid.r[:, None], grid.z[None, :] - Z_CENTRE), 1e-12)
-    s = 1.0 / (math.sqrt(2.0) * eps)
-    return s / np.cosh(s * (RADIUS - rho)) ** 2 * grid.r[:, None] / rho
 
 
 @pytest.fixture(scope="module")
@@ -57,11 +42,11 @@ def folder(tmp_path_factory):
                  gauge_3d=0.02, mode_3d=mode),
             dict(kind="end", type="EP", stable=-1, stable_3d=-2, unstable_sector=-1,
                  morse_3d=-1, gauge_3d=float("nan"))]
-    state = json.dumps({"z_centre": Z_CENTRE})
+    state = json.dumps({"z_centre": BALL_CENTRE})
     for k, fields in enumerate(rows):
         writer.append_point({**finite, "beta": 6.0 + 0.1 * k, "leg": 0, "branch": 0,
                              "shape": "sphere", "state": state, **fields},
-                            ball(grid, eps), tangent=np.zeros(grid.size + 2))
+                            tanh_ball(grid, eps), tangent=np.zeros(grid.size + 2))
     writer.close()
     return path.parent
 
@@ -101,7 +86,7 @@ def test_a_translation_mode_is_drawn_as_a_translation(paper_3d, folder):
     psi = translation_field(branch.grid, branch.scene.model.eps)
     surface, shift = paper_3d.deformed_surface(branch, 1, psi, 1)
     x, y, z = surface.points.T
-    n_x = x / np.sqrt(x**2 + y**2 + (z - Z_CENTRE) ** 2)  # the ball's exact normal
+    n_x = x / np.sqrt(x**2 + y**2 + (z - BALL_CENTRE) ** 2)  # the ball's exact normal
     expected = paper_3d.AMPLITUDE * float(np.max(np.hypot(x, y)))
     error = np.max(np.abs(shift - expected * n_x)) / expected
     assert error < 0.01, error  # observed 0.24%: the splines of a tanh profile, eps = 1.6 h
@@ -125,23 +110,10 @@ def test_reuse_takes_an_unchanged_file_from_the_earlier_json(paper_3d, folder, t
 
 @pytest.fixture(scope="module")
 def coarse_branch(tmp_path_factory):
-    """A real two-point branch file of a near-sphere at h/eps = 0.67 (an untrusted grid),
-    written by ``vesicle continue`` through click's runner in about 2 s."""
-    import yaml
-    from click.testing import CliRunner
-
-    from vesicle.cli import main as vesicle
+    """A real two-point branch file of a near-sphere at h/eps = 0.67 (an untrusted grid)."""
     from vesicle.io.branch_reader import read_branch
 
-    folder = tmp_path_factory.mktemp("coarse")
-    scene = {"name": "tiny", "domain": {"r_max": 1.6, "z_length": 1.6}, "grid": {"m": 24, "n": 24},
-             "model": {"eps": 0.1, "beta": 5.9}, "seed": {"shape": "spheroid"},
-             "continuation": {"legs": [{"to": 5.95}], "step": 0.05, "stability": "none"}}
-    (folder / "tiny.yaml").write_text(yaml.safe_dump(scene))
-    result = CliRunner().invoke(vesicle, ["continue", "--config", str(folder / "tiny.yaml"),
-                                          "--out", str(folder), "-q"])
-    assert result.exit_code == 0, result.output
-    return read_branch(folder / "tiny.h5")
+    return read_branch(tiny_branch_file(tmp_path_factory.mktemp("coarse")))
 
 
 def test_a_verdict_on_an_untrusted_grid_is_re_checked_until_settled(paper_3d, coarse_branch):

@@ -12,27 +12,13 @@ import math
 import numpy as np
 import pytest
 from click.testing import CliRunner
-from helpers import scene_data
+from helpers import BALL_CENTRE, scene_data, tanh_ball, translation_field
 
 from vesicle.cli import main as vesicle
 from vesicle.continuation.start import grid_for
 from vesicle.io.branch_writer import BranchWriter
 from vesicle.io.schema import POINTS
 from vesicle.scene.loader import load_scene
-
-RADIUS, Z_CENTRE = 0.5, 0.8
-
-
-def ball(grid, eps: float) -> np.ndarray:
-    rho = np.hypot(grid.r[:, None], grid.z[None, :] - Z_CENTRE)
-    return np.tanh((RADIUS - rho) / (math.sqrt(2.0) * eps))
-
-
-def translation_field(grid, eps: float) -> np.ndarray:
-    """-d phi/dr of ``ball``: the m = 1 field of a rigid translation along +x."""
-    rho = np.maximum(np.hypot(grid.r[:, None], grid.z[None, :] - Z_CENTRE), 1e-12)
-    s = 1.0 / (math.sqrt(2.0) * eps)
-    return s / np.cosh(s * (RADIUS - rho)) ** 2 * grid.r[:, None] / rho
 
 
 @pytest.fixture(scope="module")
@@ -49,8 +35,8 @@ def branch_file(tmp_path_factory):
                  morse_3d=2, mode_3d=mode)]
     for k, fields in enumerate(rows):
         writer.append_point({**finite, "beta": 6.0 + 0.1 * k, "leg": 0, "branch": 0,
-                             "shape": "ball", "state": json.dumps({"z_centre": Z_CENTRE}),
-                             **fields}, ball(grid, eps), tangent=np.zeros(grid.size + 2))
+                             "shape": "ball", "state": json.dumps({"z_centre": BALL_CENTRE}),
+                             **fields}, tanh_ball(grid, eps), tangent=np.zeros(grid.size + 2))
     writer.close()
     return path
 
@@ -100,7 +86,7 @@ def test_the_translation_mode_moves_the_ball_rigidly(branch_file):
     still = branch_membrane(branch, 2)
     moved = branch_membrane(branch, 2, m=1, amplitude=0.1)
     x, y, z = still.points.T
-    n_x = x / np.sqrt(x**2 + y**2 + (z - Z_CENTRE) ** 2)
+    n_x = x / np.sqrt(x**2 + y**2 + (z - BALL_CENTRE) ** 2)
     expected = 0.1 * float(np.max(np.hypot(x, y)))
     error = np.max(np.abs(moved.shift - expected * n_x)) / expected
     assert error < 0.01, error  # the splines of a tanh profile at eps = 1.6 h
